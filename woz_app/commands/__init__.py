@@ -1,0 +1,1 @@
+"""Subcommands of ``woz-app``: one module each, with ``add_arguments`` and ``run``."""

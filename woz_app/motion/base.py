@@ -1,0 +1,117 @@
+"""The :class:`Motion` contract: a function of time to a :class:`~woz_app.motion.pose.Pose`.
+
+Every clip, procedural motion, transform and combinator is a :class:`Motion`, so any of them
+composes with any other (DESIGN §3.2)::
+
+    motion.duration -> float          seconds; math.inf for unbounded motions
+    motion.sample(t) -> Pose          t in seconds, local to the motion; also motion(t)
+    motion.send(event, t) -> None     deliver a named event at time t
+
+Sampling within the duration is defined; past the end a finite motion holds its last pose and
+before 0 it holds its first.  Motions may keep live state (a choice's current child, a loop's
+random draws), but every decision comes from the seeded generator they were given, their inputs
+and their events, so the same seed, inputs and events reproduce the same samples exactly.
+
+Subclasses implement :meth:`Motion.sample` and, when they have sub-motions, :attr:`children`;
+:meth:`Motion.send` walks the tree once per motion instance (a shared sub-tree is reached once)
+and calls :meth:`Motion.handle_event` on each.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+
+from woz_app.motion.pose import ChannelLayout, Pose
+
+__all__ = ["Motion"]
+
+
+class Motion(ABC):
+    """Abstract base of every motion.
+
+    Attributes
+    ----------
+    layout
+        The channel layout of the poses this motion returns.  All motions of one tree share a
+        layout; combinators re-index children built on another layout once, at construction.
+    name
+        Optional name (from the behaviour file's ``name=`` or given in Python); used as the
+        event name that selects this motion inside a ``Choice``.
+    """
+
+    layout: ChannelLayout
+    name: str | None = None
+
+    @property
+    @abstractmethod
+    def duration(self) -> float:
+        """Length in seconds (``math.inf`` when unbounded); never negative."""
+
+    @abstractmethod
+    def sample(self, t: float) -> Pose:
+        """Return the pose at local time ``t`` seconds.
+
+        Before 0 the first pose holds, past :attr:`duration` the last pose holds.
+        """
+
+    def __call__(self, t: float) -> Pose:
+        """Shorthand for :meth:`sample`."""
+        return self.sample(t)
+
+    @property
+    def children(self) -> Sequence[Motion]:
+        """The direct sub-motions, in order (empty for primitives)."""
+        return ()
+
+    @property
+    def is_bounded(self) -> bool:
+        """Whether :attr:`duration` is finite."""
+        return math.isfinite(self.duration)
+
+    def send(self, event: str, t: float) -> None:
+        """Deliver the named ``event`` at local time ``t`` to every motion in this tree.
+
+        Each motion instance receives it once, however often it is shared.  Events that no
+        motion handles are ignored.
+        """
+        self._deliver(event, t, set())
+
+    def _deliver(self, event: str, t: float, visited: set[int]) -> None:
+        key = id(self)
+        if key in visited:
+            return
+        visited.add(key)
+        self.handle_event(event, t)
+        for child in self.children:
+            child._deliver(event, self.child_time(child, t), visited)
+
+    def handle_event(self, event: str, t: float) -> None:
+        """React to an event at local time ``t``; the default ignores it."""
+        del event, t
+
+    def child_time(self, child: Motion, t: float) -> float:
+        """Map this motion's local time ``t`` to ``child``'s local time, for event delivery.
+
+        The default is the identity; time transforms override it so events arrive at the time
+        the child is actually sampled at.
+        """
+        del child
+        return t
+
+    def count_nodes(self) -> int:
+        """Number of distinct motion instances in this tree (for benchmarks and diagnostics)."""
+        seen: set[int] = set()
+        stack: list[Motion] = [self]
+        while stack:
+            m = stack.pop()
+            if id(m) in seen:
+                continue
+            seen.add(id(m))
+            stack.extend(m.children)
+        return len(seen)
+
+    def __repr__(self) -> str:
+        label = f" {self.name!r}" if self.name else ""
+        return f"<{type(self).__name__}{label} duration={self.duration:g}>"
