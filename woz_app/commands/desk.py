@@ -1,19 +1,54 @@
-"""``woz-app desk``: placeholder until its issue lands."""
+"""``woz-app desk``: start the Wizard-of-Oz desk (also what ``woz-app`` alone does)."""
 
 from __future__ import annotations
 
 import argparse
+import logging
+from pathlib import Path
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register this command's arguments."""
-    del parser
+    parser.add_argument(
+        "--character",
+        type=Path,
+        default=None,
+        help="character file (.glb/.vrm) or folder (default: the bundled character)",
+    )
+    parser.add_argument(
+        "--sessions-dir",
+        type=Path,
+        default=Path("sessions"),
+        help="where session folders are written (default: ./sessions)",
+    )
+    parser.add_argument("--rate", type=float, default=90.0, help="frame rate in Hz (default 90)")
+    parser.add_argument(
+        "--participant-screen",
+        type=int,
+        default=None,
+        metavar="N",
+        help="open the participant window full screen on screen N (0-based) at start",
+    )
+    parser.add_argument("--seed", type=int, default=None, help="seed for the behaviours")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command; return the exit status."""
-    del args
-    print("woz-app desk: not implemented yet")
-    return 2
+    """Start the desk; return its exit status."""
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+    )
+    from woz_app.app import DeskOptions, run_desk
+
+    return run_desk(
+        DeskOptions(
+            character=args.character,
+            sessions_dir=args.sessions_dir,
+            rate_hz=args.rate,
+            participant_screen=args.participant_screen,
+            seed=args.seed,
+        )
+    )

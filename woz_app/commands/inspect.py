@@ -1,19 +1,103 @@
-"""``woz-app inspect``: placeholder until its issue lands."""
+"""``woz-app inspect FILE|DIR [--json] [--clip NAME --time T]`` (DESIGN §4, Contract).
+
+Prints ``{"joints", "humanoid", "morphs", "clips", "vertices", "bounds"}`` as one JSON object
+(``--json``) or a readable summary.  FILE is a model (``.glb``, ``.gltf``, ``.vrm``, ``.vrma``),
+a ``character.toml`` or a ``.bvh`` clip (no mesh: ``vertices`` 0, ``bounds`` null); DIR is a
+character folder.  See :mod:`woz_app.character.summary` for the meaning of each field.  Errors
+go to stderr with exit status 1, never as a traceback.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
 
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register this command's arguments."""
-    del parser
+    parser.add_argument("path", metavar="FILE|DIR", help="model file, BVH file or character dir")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--clip", metavar="NAME", help="bounds at this clip of the file")
+    parser.add_argument(
+        "--time", metavar="T", type=float, default=0.0, help="clip time in seconds (default 0)"
+    )
+
+
+def _bvh_summary(path: Path) -> dict[str, Any]:
+    from woz_app.character import bvh
+    from woz_app.character.humanoid import guess_humanoid
+
+    clip = bvh.load_bvh(path)
+    names = list(clip.names)
+    return {
+        "joints": names,
+        "humanoid": guess_humanoid(names, list(clip.parents)),
+        "morphs": [],
+        "clips": {path.stem: float(clip.duration)},
+        "vertices": 0,
+        "bounds": None,
+    }
+
+
+def summary_for(path: Path, clip: str | None, time: float) -> dict[str, Any]:
+    """Return the inspect summary for a path (raises ``WozError`` subclasses on bad input)."""
+    from woz_app.character.character_file import load_character
+    from woz_app.character.summary import summarise
+
+    if path.suffix.lower() == ".bvh":
+        return _bvh_summary(path)
+    character = load_character(path)
+    return summarise(character, clip, time)
+
+
+def _print_readable(path: Path, data: dict[str, Any]) -> None:
+    print(f"{path}")
+    print(
+        f"  joints   {len(data['joints'])}: {', '.join(data['joints'][:12])}"
+        + (" …" if len(data["joints"]) > 12 else "")
+    )
+    print(f"  humanoid {len(data['humanoid'])} bones")
+    for bone, joint in data["humanoid"].items():
+        print(f"    {bone:<24} {joint}")
+    print(f"  morphs   {len(data['morphs'])}: {', '.join(data['morphs'])}")
+    print(
+        "  clips    " + (", ".join(f"{k} ({v:.3f} s)" for k, v in data["clips"].items()) or "none")
+    )
+    print(f"  vertices {data['vertices']}")
+    b = data["bounds"]
+    if b is None:
+        print("  bounds   none")
+    else:
+        size = [hi - lo for lo, hi in zip(b[0], b[1], strict=True)]
+        print(
+            "  bounds   min "
+            + " ".join(f"{x:.4f}" for x in b[0])
+            + "  max "
+            + " ".join(f"{x:.4f}" for x in b[1])
+            + "  size "
+            + " ".join(f"{x:.4f}" for x in size)
+        )
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the command; return the exit status."""
-    del args
-    print("woz-app inspect: not implemented yet")
-    return 2
+    from woz_app.errors import WozError
+
+    path = Path(args.path)
+    try:
+        if not path.exists():
+            raise FileNotFoundError(f"{path}: no such file or directory")
+        data = summary_for(path, args.clip, float(args.time))
+    except (WozError, OSError) as exc:
+        print(f"woz-app inspect: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(data))
+    else:
+        _print_readable(path, data)
+    return 0

@@ -1,19 +1,73 @@
-"""``woz-app render``: placeholder until its issue lands."""
+"""``woz-app render``: one offscreen frame of a character to PNG (EGL, no window needed).
+
+``woz-app render [--character DIR|FILE] --out frame.png [--clip NAME --time T]
+[--size 640x480]`` (DESIGN §4).  Without ``--character`` the bundled character is drawn (the
+stand-in figure until one is bundled).  ``--clip``/``--time`` pose the character from one of
+its clips once the character loader supports it.
+"""
 
 from __future__ import annotations
 
 import argparse
+import re
+import sys
+from pathlib import Path
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["add_arguments", "parse_size", "run"]
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """Parse ``"640x480"`` into ``(640, 480)`` (1..8192 each)."""
+    match = re.fullmatch(r"\s*(\d{1,5})\s*[xX×]\s*(\d{1,5})\s*", text)
+    if not match:
+        raise argparse.ArgumentTypeError(f"size must look like 640x480, got {text!r}")
+    width, height = int(match.group(1)), int(match.group(2))
+    if not (1 <= width <= 8192 and 1 <= height <= 8192):
+        raise argparse.ArgumentTypeError(f"size must be between 1 and 8192 pixels, got {text!r}")
+    return width, height
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register this command's arguments."""
-    del parser
+    parser.add_argument("--out", "-o", type=Path, required=True, help="PNG file to write")
+    parser.add_argument(
+        "--size", type=parse_size, default=(640, 480), help="WIDTHxHEIGHT (default 640x480)"
+    )
+    parser.add_argument(
+        "--character", type=Path, default=None, help="character file or folder (default: bundled)"
+    )
+    parser.add_argument("--clip", default=None, help="clip to pose the character from")
+    parser.add_argument(
+        "--time", type=float, default=0.0, help="time in the clip, seconds (default 0)"
+    )
+    parser.add_argument(
+        "--supersample", type=int, default=1, help="render N× larger and downsample (default 1)"
+    )
+    parser.add_argument("--no-shadows", action="store_true", help="turn shadows off")
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command; return the exit status."""
-    del args
-    print("woz-app render: not implemented yet")
-    return 2
+    """Render the frame; return 0, or 1 with a message on stderr."""
+    from woz_app.errors import WozError
+    from woz_app.render import ensure_gl_platform
+
+    try:
+        ensure_gl_platform()
+        from woz_app.render.loading import load_drawable, pose_for
+        from woz_app.render.offscreen import OffscreenRenderer, save_png
+        from woz_app.render.scene import CharacterScene
+
+        width, height = args.size
+        drawable = load_drawable(args.character)
+        scene = CharacterScene(drawable)
+        scene.update(pose_for(drawable, args.clip, args.time))
+        with OffscreenRenderer(
+            width, height, supersample=args.supersample, shadows=not args.no_shadows
+        ) as renderer:
+            image = renderer.render(scene)
+        save_png(image, args.out)
+    except (WozError, OSError) as exc:
+        print(f"woz-app render: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote {args.out} ({width}x{height})")
+    return 0

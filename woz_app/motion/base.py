@@ -22,13 +22,18 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
+from woz_app.motion.node import Node
 from woz_app.motion.pose import ChannelLayout, Pose
 
-__all__ = ["Motion"]
+if TYPE_CHECKING:
+    from woz_app.motion.signals import Signal
+
+__all__ = ["Motion", "align_layouts"]
 
 
-class Motion(ABC):
+class Motion(Node, ABC):
     """Abstract base of every motion.
 
     Attributes
@@ -64,6 +69,33 @@ class Motion(ABC):
     def children(self) -> Sequence[Motion]:
         """The direct sub-motions, in order (empty for primitives)."""
         return ()
+
+    @property
+    def signals(self) -> Sequence[Signal]:
+        """Parameter signals this motion samples (a blend weight, a time warp), in order."""
+        return ()
+
+    @property
+    def nodes(self) -> Sequence[Node]:
+        """Child motions followed by parameter signals (for tree walks)."""
+        return (*self.children, *self.signals)
+
+    def set_layout(self, layout: ChannelLayout) -> None:
+        """Move this tree onto ``layout`` (a superset of its names), in place, once.
+
+        Combinators call it at construction so that every motion of a tree shares one layout
+        and sampling never re-indexes.  Subclasses with layout-dependent precomputed data
+        override :meth:`_layout_changed`.
+        """
+        if layout is self.layout:
+            return
+        self.layout = layout
+        self._layout_changed()
+        for child in self.children:
+            child.set_layout(layout)
+
+    def _layout_changed(self) -> None:
+        """Hook: :attr:`layout` changed; rebuild index arrays."""
 
     @property
     def is_bounded(self) -> bool:
@@ -115,3 +147,18 @@ class Motion(ABC):
     def __repr__(self) -> str:
         label = f" {self.name!r}" if self.name else ""
         return f"<{type(self).__name__}{label} duration={self.duration:g}>"
+
+
+def align_layouts(motions: Sequence[Motion], layout: ChannelLayout | None = None) -> ChannelLayout:
+    """Move ``motions`` onto one layout, the union of theirs (and ``layout``), and return it.
+
+    Called by combinators at construction so that sampling never re-indexes poses.
+    """
+    out = layout
+    for m in motions:
+        out = m.layout if out is None else out.union(m.layout)
+    if out is None:
+        out = ChannelLayout.standard()
+    for m in motions:
+        m.set_layout(out)
+    return out

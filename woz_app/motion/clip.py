@@ -112,9 +112,7 @@ class Track:
         if times.size == 0:
             raise ClipError("a track needs at least one key")
         if values.shape[0] != times.size:
-            raise ClipError(
-                f"a track has {times.size} times but {values.shape[0]} values"
-            )
+            raise ClipError(f"a track has {times.size} times but {values.shape[0]} values")
         if not np.all(np.isfinite(times)) or not np.all(np.isfinite(values)):
             raise ClipError("a track contains NaN or infinite numbers")
         if times[0] < 0 or np.any(np.diff(times) <= 0):

@@ -16,7 +16,15 @@ __all__ = [
 ]
 
 _TORSO_HEAD = (
-    "hips", "spine", "chest", "upperChest", "neck", "head", "leftEye", "rightEye", "jaw",
+    "hips",
+    "spine",
+    "chest",
+    "upperChest",
+    "neck",
+    "head",
+    "leftEye",
+    "rightEye",
+    "jaw",
 )
 _LEGS = tuple(
     f"{side}{part}"
@@ -46,11 +54,21 @@ HUMANOID_BONES: tuple[str, ...] = _TORSO_HEAD + _LEGS + _ARMS + _FINGERS
 
 REQUIRED_HUMANOID_BONES: frozenset[str] = frozenset(
     {
-        "hips", "spine", "head",
-        "leftUpperLeg", "leftLowerLeg", "leftFoot",
-        "rightUpperLeg", "rightLowerLeg", "rightFoot",
-        "leftUpperArm", "leftLowerArm", "leftHand",
-        "rightUpperArm", "rightLowerArm", "rightHand",
+        "hips",
+        "spine",
+        "head",
+        "leftUpperLeg",
+        "leftLowerLeg",
+        "leftFoot",
+        "rightUpperLeg",
+        "rightLowerLeg",
+        "rightFoot",
+        "leftUpperArm",
+        "leftLowerArm",
+        "leftHand",
+        "rightUpperArm",
+        "rightLowerArm",
+        "rightHand",
     }
 )
 """The bones VRM 1.0 requires; a humanoid mapping without one of them is rejected."""
@@ -58,8 +76,14 @@ REQUIRED_HUMANOID_BONES: frozenset[str] = frozenset(
 
 def _parents() -> dict[str, str | None]:
     parent: dict[str, str | None] = {
-        "hips": None, "spine": "hips", "chest": "spine", "upperChest": "chest",
-        "neck": "upperChest", "head": "neck", "leftEye": "head", "rightEye": "head",
+        "hips": None,
+        "spine": "hips",
+        "chest": "spine",
+        "upperChest": "chest",
+        "neck": "upperChest",
+        "head": "neck",
+        "leftEye": "head",
+        "rightEye": "head",
         "jaw": "head",
     }
     for side in ("left", "right"):
@@ -91,15 +115,42 @@ HUMANOID_PARENT: dict[str, str | None] = _parents()
 is found by walking this table upwards)."""
 
 EXPRESSION_PRESETS: tuple[str, ...] = (
-    "happy", "angry", "sad", "relaxed", "surprised",
-    "aa", "ih", "ou", "ee", "oh",
-    "blink", "blinkLeft", "blinkRight",
-    "lookUp", "lookDown", "lookLeft", "lookRight",
+    "happy",
+    "angry",
+    "sad",
+    "relaxed",
+    "surprised",
+    "aa",
+    "ih",
+    "ou",
+    "ee",
+    "oh",
+    "blink",
+    "blinkLeft",
+    "blinkRight",
+    "lookUp",
+    "lookDown",
+    "lookLeft",
+    "lookRight",
     "neutral",
 )
 """The 18 VRM 1.0 expression presets."""
 
 VISEMES: tuple[str, ...] = (
-    "sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR", "aa", "E", "ih", "oh", "ou",
+    "sil",
+    "PP",
+    "FF",
+    "TH",
+    "DD",
+    "kk",
+    "CH",
+    "SS",
+    "nn",
+    "RR",
+    "aa",
+    "E",
+    "ih",
+    "oh",
+    "ou",
 )
 """The 15 Meta/Oculus visemes in their fixed order (index = enum value)."""

@@ -78,9 +78,7 @@ class ChannelLayout:
         """Return the layout of the VRM humanoid bones and expression presets."""
         return _STANDARD
 
-    def extended(
-        self, joints: Iterable[str] = (), morphs: Iterable[str] = ()
-    ) -> ChannelLayout:
+    def extended(self, joints: Iterable[str] = (), morphs: Iterable[str] = ()) -> ChannelLayout:
         """Return a layout with these names appended where missing (``self`` if none are)."""
         new_joints = [j for j in dict.fromkeys(joints) if j not in self.joint_index]
         new_morphs = [m for m in dict.fromkeys(morphs) if m not in self.morph_index]

@@ -1,0 +1,1 @@
+"""Benchmarks behind ``woz-app bench`` (DESIGN §10): measurements, not tests."""

@@ -1,0 +1,574 @@
+"""Biovision Hierarchy (BVH) motion capture files: a hand-written, vectorised parser.
+
+There is no well-kept BVH library on PyPI (the packages there are small, unmaintained and
+either slow on real mocap or wrong about channel orders), so this module parses the format
+itself, following ``reference/formats.md`` §3:
+
+* ``HIERARCHY``, ``ROOT``/``JOINT name { OFFSET x y z  CHANNELS n … }`` and ``End Site``;
+  braces may stand on their own lines or after a name; TABs, CRLF and trailing whitespace are
+  accepted; a joint name is the rest of its line, so ``mixamorig:Hips`` (colons) and names
+  with spaces stay whole.
+* Channel names are matched case-insensitively and read **per joint, in the listed order**:
+  rotations may come before positions and non-root joints may have position channels.
+* Several ``ROOT`` hierarchies: the first is kept, the others are skipped (a warning is logged
+  and kept in :attr:`BvhFile.warnings`); their columns are dropped from the frame data.
+* ``MOTION``, ``Frames: N`` and ``Frame Time: dt`` (space or TAB, any case); ``dt`` keeps the
+  full double precision of the text (``0.0417083750417``).
+* Frame data is parsed in one vectorised step; a truncated or malformed block raises
+  :class:`~woz_app.motion.errors.ClipError` naming the file and line.
+
+Conventions
+-----------
+* Angles are degrees.  The Euler convention is **intrinsic rotations in the listed order**:
+  ``Zrotation Xrotation Yrotation`` gives ``R = Rz(z) · Rx(x) · Ry(y)`` (column vectors), the same
+  as ``Rotation.from_euler("ZXY", [z, x, y], degrees=True)``.
+* Local transform of a joint = ``T(t) · R`` where ``t`` is its OFFSET plus its position
+  channels.  Readers disagree whether position channels *replace* or *add to* the OFFSET; this
+  parser decides per joint and axis: a channel whose median value is closer to the OFFSET than to
+  zero is taken as absolute (replacing it), otherwise as a displacement added to it.  For the
+  usual root with OFFSET 0 both readings agree.
+* Frame ``i`` is at ``t = i · dt``, so the **duration is ``(N − 1) · dt``** (the time of the last
+  frame; a one-frame file has duration 0).
+* The rest pose is the zero-angle pose (every rotation channel 0, position channels at OFFSET).
+
+Conversion to a :class:`~woz_app.motion.clip.ClipData` on the humanoid channels is
+:func:`woz_app.character.bvh_clip.bvh_to_clip`.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from woz_app.character.quat import quat_mul, quat_to_matrix3
+from woz_app.motion.errors import ClipError
+from woz_app.motion.pose import FloatArray
+
+__all__ = ["BvhFile", "BvhJoint", "load_bvh", "parse_bvh"]
+
+_log = logging.getLogger(__name__)
+
+_CHANNELS = {
+    "xposition": "Xposition",
+    "yposition": "Yposition",
+    "zposition": "Zposition",
+    "xrotation": "Xrotation",
+    "yrotation": "Yrotation",
+    "zrotation": "Zrotation",
+}
+_FRAMES_RE = re.compile(r"^\s*frames\s*:?\s*(\S+)\s*$", re.IGNORECASE)
+_FRAME_TIME_RE = re.compile(r"^\s*frame\s*time\s*:?\s*(\S+)\s*$", re.IGNORECASE)
+
+
+@dataclass(frozen=True, eq=False)
+class BvhJoint:
+    """One joint of a BVH hierarchy.
+
+    Attributes
+    ----------
+    name
+        The joint name exactly as written (colons and inner spaces kept).
+    parent
+        Index of the parent joint, ``-1`` for the root.
+    offset
+        ``(3,)`` position relative to the parent at rest, file units.
+    channels
+        Channel names in file order, normalised to ``Xposition`` … ``Zrotation``.
+    end_site
+        ``(3,)`` OFFSET of the joint's ``End Site`` (the tip of a leaf bone) or ``None``.
+    line
+        1-based line of the ``ROOT``/``JOINT`` keyword.
+    """
+
+    name: str
+    parent: int
+    offset: FloatArray
+    channels: tuple[str, ...]
+    end_site: FloatArray | None
+    line: int
+
+    @property
+    def rotation_order(self) -> str:
+        """The rotation axes in listed order, e.g. ``"ZXY"`` (empty when the joint has none)."""
+        return "".join(c[0] for c in self.channels if c.endswith("rotation"))
+
+
+@dataclass(frozen=True, eq=False)
+class BvhFile:
+    """A parsed BVH file: the first root's hierarchy and its frame data.
+
+    Attributes
+    ----------
+    source
+        The file path, or ``"<string>"`` for parsed text; used in messages.
+    joints
+        The joints depth-first (parents before children), as in the file.
+    frame_time
+        Seconds per frame (``Frame Time``), full precision.
+    frames
+        ``(n_frames, n_channels)`` channel values (degrees and file units), the columns of the
+        kept joints in file order.
+    channel_start
+        Column in :attr:`frames` of each joint's first channel.
+    warnings
+        Problems that did not stop the parse (extra roots, extra frame lines).
+    """
+
+    source: str
+    joints: tuple[BvhJoint, ...]
+    frame_time: float
+    frames: FloatArray
+    channel_start: tuple[int, ...]
+    warnings: tuple[str, ...] = ()
+
+    # ------------------------------------------------------------------ structure
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Joint names in hierarchy order."""
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def parents(self) -> tuple[int, ...]:
+        """Parent index of each joint (``-1`` for the root)."""
+        return tuple(j.parent for j in self.joints)
+
+    @property
+    def offsets(self) -> FloatArray:
+        """``(n_joints, 3)`` rest offsets in file units."""
+        return np.array([j.offset for j in self.joints], dtype=np.float64).reshape(-1, 3)
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints (End Sites are not joints)."""
+        return len(self.joints)
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames."""
+        return int(self.frames.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """``(n_frames − 1) · frame_time`` seconds: the time of the last frame."""
+        return max(self.n_frames - 1, 0) * self.frame_time
+
+    @property
+    def times(self) -> FloatArray:
+        """``(n_frames,)`` frame times ``i · frame_time`` in seconds."""
+        return np.arange(self.n_frames, dtype=np.float64) * self.frame_time
+
+    def index(self, name: str) -> int:
+        """Index of the joint called ``name``; raises :class:`ClipError` when absent."""
+        for i, joint in enumerate(self.joints):
+            if joint.name == name:
+                return i
+        raise ClipError(f"{self.source}: no joint named '{name}'")
+
+    # ------------------------------------------------------------------ channels
+    def channel(self, joint: int, name: str) -> FloatArray | None:
+        """``(n_frames,)`` values of one channel of a joint, or ``None`` if it has none."""
+        chans = self.joints[joint].channels
+        if name not in chans:
+            return None
+        col = self.channel_start[joint] + chans.index(name)
+        return np.asarray(self.frames[:, col], dtype=np.float64)
+
+    def local_rotations(self) -> FloatArray:
+        """``(n_frames, n_joints, 4)`` local joint rotations ``(x, y, z, w)``.
+
+        Each is the product of the joint's rotation channels in listed order (intrinsic).
+        """
+        n = self.n_frames
+        out = np.zeros((n, self.n_joints, 4))
+        out[..., 3] = 1.0
+        for j, joint in enumerate(self.joints):
+            for k, chan in enumerate(joint.channels):
+                if not chan.endswith("rotation"):
+                    continue
+                half = np.radians(self.frames[:, self.channel_start[j] + k]) * 0.5
+                step = np.zeros((n, 4))
+                step[:, "XYZ".index(chan[0])] = np.sin(half)
+                step[:, 3] = np.cos(half)
+                out[:, j] = quat_mul(out[:, j], step)
+        return out
+
+    def local_translations(self) -> FloatArray:
+        """``(n_frames, n_joints, 3)`` local translations (OFFSET with position channels)."""
+        n = self.n_frames
+        out = np.broadcast_to(self.offsets, (n, self.n_joints, 3)).copy()
+        for j, joint in enumerate(self.joints):
+            for axis, comp in enumerate("XYZ"):
+                values = self.channel(j, f"{comp}position")
+                if values is None or values.size == 0:
+                    continue
+                off = joint.offset[axis]
+                median = float(np.median(values))
+                absolute = off != 0.0 and abs(median - off) < abs(median)
+                out[:, j, axis] = values if absolute else off + values
+        return out
+
+    def forward_kinematics(
+        self, rotations: FloatArray | None = None, translations: FloatArray | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """Global joint rotations and positions per frame, in the file's space and units.
+
+        Parameters
+        ----------
+        rotations, translations
+            Local ``(n, n_joints, 4)`` and ``(n, n_joints, 3)``; default the file's frames.
+
+        Returns
+        -------
+        tuple
+            ``(n, n_joints, 4)`` global quaternions and ``(n, n_joints, 3)`` global positions.
+        """
+        rot = self.local_rotations() if rotations is None else rotations
+        tra = self.local_translations() if translations is None else translations
+        g_rot = np.zeros_like(rot)
+        g_pos = np.zeros_like(tra)
+        for j, joint in enumerate(self.joints):
+            p = joint.parent
+            if p < 0:
+                g_rot[:, j] = rot[:, j]
+                g_pos[:, j] = tra[:, j]
+                continue
+            g_rot[:, j] = quat_mul(g_rot[:, p], rot[:, j])
+            g_pos[:, j] = g_pos[:, p] + np.einsum(
+                "nij,nj->ni", quat_to_matrix3(g_rot[:, p]), tra[:, j]
+            )
+        return g_rot, g_pos
+
+    def rest_positions(self) -> FloatArray:
+        """``(n_joints, 3)`` joint positions in the zero-angle rest pose (root at its OFFSET)."""
+        pos = np.zeros((self.n_joints, 3))
+        for j, joint in enumerate(self.joints):
+            pos[j] = joint.offset if joint.parent < 0 else pos[joint.parent] + joint.offset
+        return pos
+
+    def rest_end_sites(self) -> FloatArray:
+        """``(k, 3)`` End Site positions in the rest pose (one per leaf that has one)."""
+        rest = self.rest_positions()
+        sites = [
+            rest[j] + jt.end_site for j, jt in enumerate(self.joints) if jt.end_site is not None
+        ]
+        return np.array(sites, dtype=np.float64).reshape(-1, 3)
+
+
+# ---------------------------------------------------------------------- parsing
+
+
+def load_bvh(path: str | Path) -> BvhFile:
+    """Read and parse a BVH file.
+
+    Raises
+    ------
+    ClipError
+        When the file cannot be read or is malformed; the message names the file and line.
+    """
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ClipError(f"{p}: cannot read BVH file: {exc.strerror or exc}") from exc
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        text = data.decode("latin-1")
+    return parse_bvh(text, source=str(p))
+
+
+@dataclass
+class _Node:
+    name: str
+    parent: int
+    line: int
+    offset: FloatArray | None = None
+    channels: tuple[str, ...] | None = None
+    end_site: FloatArray | None = None
+    root: int = 0
+
+
+def parse_bvh(text: str, source: str = "<string>") -> BvhFile:
+    """Parse BVH text (see the module docstring for what is accepted).
+
+    Raises
+    ------
+    ClipError
+        ``"<source>:<line>: <problem>"`` for malformed input.
+    """
+    lines = text.splitlines()
+    nodes, motion_line = _parse_hierarchy(lines, source)
+    frame_count, frame_time, data_line = _parse_motion_header(lines, motion_line, source)
+    widths = [len(n.channels or ()) for n in nodes]
+    total = sum(widths)
+    frames = _parse_frames(lines, data_line, frame_count, total, source)
+
+    warnings: list[str] = []
+    n_roots = 1 + max(n.root for n in nodes)
+    if n_roots > 1:
+        msg = f"{source}: {n_roots} ROOT hierarchies; using the first ('{nodes[0].name}')"
+        _log.warning(msg)
+        warnings.append(msg)
+    if len(frames) > frame_count:
+        extra = len(frames) - frame_count
+        msg = f"{source}: {extra} frame lines beyond 'Frames: {frame_count}' ignored"
+        _log.warning(msg)
+        warnings.append(msg)
+        frames = frames[:frame_count]
+
+    starts = np.concatenate([[0], np.cumsum(widths)]).astype(int)
+    keep = [i for i, n in enumerate(nodes) if n.root == 0]
+    columns = np.concatenate(
+        [np.arange(starts[i], starts[i + 1]) for i in keep] + [np.zeros(0, dtype=int)]
+    )
+    joints: list[BvhJoint] = []
+    channel_start: list[int] = []
+    col = 0
+    for i in keep:
+        node = nodes[i]
+        assert node.offset is not None
+        joints.append(
+            BvhJoint(
+                name=node.name,
+                parent=node.parent,
+                offset=node.offset,
+                channels=node.channels or (),
+                end_site=node.end_site,
+                line=node.line,
+            )
+        )
+        channel_start.append(col)
+        col += widths[i]
+    return BvhFile(
+        source=source,
+        joints=tuple(joints),
+        frame_time=frame_time,
+        frames=np.ascontiguousarray(frames[:, columns]),
+        channel_start=tuple(channel_start),
+        warnings=tuple(warnings),
+    )
+
+
+def _tokens(line: str) -> list[str]:
+    return line.replace("{", " { ").replace("}", " } ").split()
+
+
+def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Node], int]:
+    """Return the nodes of every root and the index of the ``MOTION`` line."""
+    nodes: list[_Node] = []
+    stack: list[int] = []  # open joints; -2 marks an open End Site
+    pending: tuple[str, str, int] | None = None  # (kind, name, line) waiting for "{"
+    seen_header = False
+    n_roots = 0
+
+    def fail(lineno: int, msg: str) -> ClipError:
+        return ClipError(f"{source}:{lineno}: {msg}")
+
+    for idx, raw in enumerate(lines):
+        lineno = idx + 1
+        toks = _tokens(raw)
+        k = 0
+        while k < len(toks):
+            tok = toks[k]
+            key = tok.upper()
+            if not seen_header:
+                if key != "HIERARCHY":
+                    raise fail(lineno, f"expected 'HIERARCHY', found '{tok}' (is this a BVH file?)")
+                seen_header = True
+                k += 1
+                continue
+            if pending is not None and tok != "{":
+                raise fail(
+                    lineno, f"expected '{{' after {pending[0]} '{pending[1]}', found '{tok}'"
+                )
+            if key in ("ROOT", "JOINT"):
+                rest = toks[k + 1 :]
+                cut = next((i for i, t in enumerate(rest) if t in "{}"), len(rest))
+                name = " ".join(rest[:cut])
+                if not name:
+                    raise fail(lineno, f"{key} without a name")
+                if key == "ROOT" and stack:
+                    raise fail(lineno, "ROOT inside another joint (missing '}'?)")
+                if key == "JOINT" and (not stack or stack[-1] == -2):
+                    raise fail(lineno, f"JOINT '{name}' outside a joint")
+                pending = (key, name, lineno)
+                k += 1 + cut
+            elif key == "END":
+                if not stack or stack[-1] == -2:
+                    raise fail(lineno, "End Site outside a joint")
+                pending = ("End Site", "", lineno)
+                k += 2 if k + 1 < len(toks) and toks[k + 1].upper() == "SITE" else 1
+            elif tok == "{":
+                if pending is None:
+                    raise fail(lineno, "unexpected '{'")
+                kind, name, line = pending
+                pending = None
+                if kind == "End Site":
+                    stack.append(-2)
+                else:
+                    if kind == "ROOT":
+                        n_roots += 1
+                    parent = -1 if kind == "ROOT" else stack[-1]
+                    nodes.append(_Node(name, parent, line, root=n_roots - 1))
+                    stack.append(len(nodes) - 1)
+                k += 1
+            elif tok == "}":
+                if not stack:
+                    raise fail(lineno, "unmatched '}'")
+                top = stack.pop()
+                if top >= 0:
+                    node = nodes[top]
+                    if node.offset is None:
+                        raise fail(lineno, f"joint '{node.name}' has no OFFSET")
+                    if node.channels is None:
+                        raise fail(lineno, f"joint '{node.name}' has no CHANNELS")
+                k += 1
+            elif key == "OFFSET":
+                if not stack:
+                    raise fail(lineno, "OFFSET outside a joint")
+                values = _floats(toks[k + 1 : k + 4], 3, lineno, "OFFSET", source)
+                if stack[-1] == -2:
+                    owner = nodes[_innermost_joint(stack)]
+                    owner.end_site = values
+                else:
+                    nodes[stack[-1]].offset = values
+                k += 4
+            elif key == "CHANNELS":
+                if not stack or stack[-1] == -2:
+                    raise fail(lineno, "CHANNELS outside a joint")
+                k = _read_channels(toks, k, lineno, nodes[stack[-1]], source)
+            elif key == "MOTION":
+                if not nodes:
+                    raise fail(lineno, "MOTION before any ROOT")
+                if stack:
+                    inner = nodes[_innermost_joint(stack)].name
+                    raise fail(lineno, f"MOTION inside joint '{inner}' (missing '}}')")
+                return nodes, idx
+            else:
+                raise fail(lineno, f"unexpected '{tok}' in HIERARCHY")
+    if not seen_header:
+        raise ClipError(f"{source}: empty file (expected 'HIERARCHY')")
+    raise ClipError(f"{source}:{len(lines)}: file ends before 'MOTION'")
+
+
+def _innermost_joint(stack: list[int]) -> int:
+    return next(i for i in reversed(stack) if i >= 0)
+
+
+def _read_channels(toks: list[str], k: int, lineno: int, node: _Node, source: str) -> int:
+    if node.channels is not None:
+        raise ClipError(f"{source}:{lineno}: joint '{node.name}' has two CHANNELS lines")
+    if k + 1 >= len(toks):
+        raise ClipError(f"{source}:{lineno}: CHANNELS without a count")
+    try:
+        count = int(toks[k + 1])
+    except ValueError:
+        raise ClipError(
+            f"{source}:{lineno}: CHANNELS count '{toks[k + 1]}' is not an integer"
+        ) from None
+    names = toks[k + 2 : k + 2 + count]
+    if count < 0 or len(names) != count:
+        raise ClipError(f"{source}:{lineno}: CHANNELS {count} lists {len(names)} channel names")
+    out = []
+    for name in names:
+        norm = _CHANNELS.get(name.lower())
+        if norm is None:
+            raise ClipError(
+                f"{source}:{lineno}: unknown channel '{name}' (expected X/Y/Z + position/rotation)"
+            )
+        if norm in out:
+            raise ClipError(f"{source}:{lineno}: channel '{name}' listed twice")
+        out.append(norm)
+    node.channels = tuple(out)
+    return k + 2 + count
+
+
+def _floats(toks: list[str], n: int, lineno: int, what: str, source: str) -> FloatArray:
+    if len(toks) < n:
+        raise ClipError(f"{source}:{lineno}: {what} needs {n} numbers, got {len(toks)}")
+    try:
+        return np.array([float(t) for t in toks[:n]], dtype=np.float64)
+    except ValueError:
+        raise ClipError(f"{source}:{lineno}: {what} values {toks[:n]} are not numbers") from None
+
+
+def _parse_motion_header(lines: list[str], motion: int, source: str) -> tuple[int, float, int]:
+    """Return frame count, frame time and the index of the first data line."""
+    rest: list[tuple[int, str]] = []
+    for i in range(motion + 1, len(lines)):
+        if s := lines[i].strip():
+            rest.append((i, s))
+            if len(rest) == 2:
+                break
+    after = lines[motion].strip()[len("MOTION") :].strip()
+    if after:
+        raise ClipError(f"{source}:{motion + 1}: unexpected '{after}' after MOTION")
+    if len(rest) < 1:
+        raise ClipError(f"{source}:{motion + 1}: MOTION without 'Frames:'")
+    i, s = rest[0]
+    m = _FRAMES_RE.match(s)
+    if m is None:
+        raise ClipError(f"{source}:{i + 1}: expected 'Frames: N', found '{s}'")
+    try:
+        count = int(m.group(1))
+    except ValueError:
+        raise ClipError(f"{source}:{i + 1}: frame count '{m.group(1)}' is not an integer") from None
+    if count < 0:
+        raise ClipError(f"{source}:{i + 1}: negative frame count {count}")
+    if len(rest) < 2:
+        raise ClipError(f"{source}:{i + 1}: 'Frames:' without 'Frame Time:'")
+    i, s = rest[1]
+    m = _FRAME_TIME_RE.match(s)
+    if m is None:
+        raise ClipError(f"{source}:{i + 1}: expected 'Frame Time: seconds', found '{s}'")
+    try:
+        dt = float(m.group(1))
+    except ValueError:
+        raise ClipError(f"{source}:{i + 1}: frame time '{m.group(1)}' is not a number") from None
+    if not np.isfinite(dt) or dt <= 0:
+        raise ClipError(f"{source}:{i + 1}: frame time must be positive, got {m.group(1)}")
+    return count, dt, i + 1
+
+
+def _parse_frames(lines: list[str], start: int, count: int, width: int, source: str) -> FloatArray:
+    """Parse the frame lines in one vectorised step, locating problems only on failure."""
+    block = lines[start:]
+    tokens = " ".join(block).split()
+    n_lines = sum(1 for s in block if s.strip())
+    expected = count * width
+    values: FloatArray | None = None
+    if len(tokens) >= expected and (width == 0 or len(tokens) % width == 0):
+        try:
+            values = np.array(tokens, dtype=np.float64)
+        except ValueError:
+            values = None
+    if values is not None and np.all(np.isfinite(values)):
+        return values.reshape(-1, width) if width else np.zeros((max(count, n_lines), 0))
+    # Slow path: find the first offending line for the message.
+    frame = 0
+    for i, raw in enumerate(block):
+        toks = raw.split()
+        if not toks:
+            continue
+        lineno = start + i + 1
+        if len(toks) != width:
+            raise ClipError(
+                f"{source}:{lineno}: frame {frame + 1} has {len(toks)} values, "
+                f"expected {width} (one per channel)"
+            )
+        for tok in toks:
+            try:
+                ok = np.isfinite(float(tok))
+            except ValueError:
+                ok = False
+            if not ok:
+                raise ClipError(f"{source}:{lineno}: frame {frame + 1}: '{tok}' is not a number")
+        frame += 1
+    last = start + len(block)
+    raise ClipError(
+        f"{source}:{last}: motion data truncated: 'Frames: {count}' but only {frame} frame lines"
+    )

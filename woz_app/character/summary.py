@@ -1,0 +1,95 @@
+"""What ``woz-app inspect`` reports about a model: :func:`summarise` (DESIGN §4, Contract).
+
+The summary is ``{"joints", "humanoid", "morphs", "clips", "vertices", "bounds"}``:
+
+* ``joints``: skin joint names in skin order; with several skins, the first skin's joints then
+  the new joints of each further skin in its order; then humanoid-mapped nodes that no skin
+  lists (a VRM without a skin), in humanoid bone order;
+* ``humanoid``: VRM bone → joint (node) name;
+* ``morphs``: expression names (VRM; presets first) followed by morph target names;
+* ``clips``: the file's own animations, name → duration in seconds;
+* ``vertices``: total vertex count over every drawn primitive;
+* ``bounds``: ``[[min xyz], [max xyz]]`` of the skinned and morphed vertices in the file's own
+  scene space (no VRM 0.x turn, no unit change), at ``clip``/``time`` if given (the file's
+  animation played on its own nodes) else at rest (default morph weights); ``None`` for no
+  vertices.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from woz_app.character.animation import animated_state
+from woz_app.character.deform import Deformer
+from woz_app.character.errors import CharacterError
+from woz_app.character.model import Character
+from woz_app.character.quat import FloatArray
+
+__all__ = ["deformed_vertices", "summarise"]
+
+
+def deformed_vertices(
+    character: Character,
+    clip: str | None = None,
+    time: float = 0.0,
+    deformer: Deformer | None = None,
+) -> FloatArray:
+    """Return ``(n, 3)`` skinned+morphed vertices in the file's scene space.
+
+    Raises
+    ------
+    CharacterError
+        ``clip`` names no animation of the file (the message lists the clips).
+    """
+    d = deformer or Deformer(character)
+    skel = character.skeleton
+    if clip is None:
+        globals_ = skel.global_matrices(skel.rest)
+        weights = d.default_weights
+    else:
+        try:
+            local, mesh_weights = animated_state(character, clip, time)
+        except KeyError:
+            names = ", ".join(character.clips) or "none"
+            raise CharacterError(f"no clip named {clip!r} (clips: {names})") from None
+        globals_ = skel.global_matrices(local)
+        weights = d.default_weights.copy()
+        for mi, w in mesh_weights.items():
+            for ti, value in enumerate(w):
+                weights[d.target_ids[(mi, ti)]] = value
+    pos, _ = d.deform(globals_, weights)
+    back = character.file_from_character
+    p64 = pos.astype(np.float64)
+    return np.asarray(p64 @ back[:3, :3].T + back[:3, 3], dtype=np.float64)
+
+
+def joint_list(character: Character) -> list[str]:
+    """Return the ``joints`` list of the summary (see the module notes)."""
+    skel = character.skeleton
+    nodes = list(skel.joints)
+    seen = set(nodes)
+    for node in skel.humanoid.values():
+        if node not in seen:
+            seen.add(node)
+            nodes.append(node)
+    return [skel.names[i] for i in nodes]
+
+
+def summarise(character: Character, clip: str | None = None, time: float = 0.0) -> dict[str, Any]:
+    """Return the inspect summary of a character (see the module notes)."""
+    verts = deformed_vertices(character, clip, time)
+    bounds = (
+        [[float(x) for x in verts.min(axis=0)], [float(x) for x in verts.max(axis=0)]]
+        if verts.size
+        else None
+    )
+    return {
+        "joints": joint_list(character),
+        "humanoid": character.humanoid,
+        "morphs": list(character.morph_names),
+        "clips": {k: float(v) for k, v in character.clips.items()},
+        "vertices": int(character.n_vertices),
+        "bounds": bounds,
+    }

@@ -1,0 +1,184 @@
+"""The desk: the character view, the session panel, messages and the status bar."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from PySide6.QtCore import Qt, QTimer
+from PySide6.QtGui import QAction, QCloseEvent, QGuiApplication
+from PySide6.QtWidgets import QDockWidget, QLabel, QMainWindow, QMenu, QWidget
+
+from woz_app import __version__
+from woz_app.control import DeskController, DeskMessage, DeskState, Level
+from woz_app.gui.frame_loop import FrameLoop
+from woz_app.gui.gl_view import CharacterView
+from woz_app.gui.messages_panel import MessagesPanel
+from woz_app.gui.participant_window import ParticipantWindow
+from woz_app.gui.session_panel import SessionPanel
+from woz_app.render.scene import Drawable
+
+__all__ = ["DeskWindow"]
+
+
+class DeskWindow(QMainWindow):
+    """The wizard's control desk.
+
+    Parameters
+    ----------
+    controller
+        The desk's logic.
+    loop
+        The frame loop; the window adds its views to it.
+    drawable_factory
+        Makes a drawable per view (the desk view and the participant view).
+    """
+
+    STATUS_INTERVAL_MS = 500
+
+    def __init__(
+        self,
+        controller: DeskController,
+        loop: FrameLoop,
+        drawable_factory: Callable[[], Drawable],
+        parent: QWidget | None = None,
+    ) -> None:
+        super().__init__(parent)
+        self.controller = controller
+        self.loop = loop
+        self._factory = drawable_factory
+        self.participant_window: ParticipantWindow | None = None
+        self.setWindowTitle(f"woz-app desk {__version__}")
+        self.resize(1200, 760)
+
+        self.view = CharacterView(drawable_factory, shadows=False)
+        self.setCentralWidget(self.view)
+        loop.add_view(self.view)
+
+        self.session_panel = SessionPanel(controller)
+        self.messages = MessagesPanel()
+        self._dock("Session", self.session_panel, Qt.DockWidgetArea.RightDockWidgetArea)
+        self._dock("Messages", self.messages, Qt.DockWidgetArea.BottomDockWidgetArea)
+
+        self.frame_label = QLabel("– fps")
+        self.session_label = QLabel("No session")
+        self.statusBar().addPermanentWidget(self.session_label)
+        self.statusBar().addPermanentWidget(self.frame_label)
+
+        self._build_menus()
+        controller.add_listener(self._on_message)
+        controller.add_state_listener(self._on_state_changed)
+        self.view.gl_failed.connect(self._on_view_failed)
+        self.view.draw_failed.connect(self._on_view_failed)
+        for message in controller.messages:
+            self.messages.add_message(message)
+
+        self._status_timer = QTimer(self)
+        self._status_timer.setInterval(self.STATUS_INTERVAL_MS)
+        self._status_timer.timeout.connect(self._on_status_timer)
+        self._status_timer.start()
+
+    # ------------------------------------------------------------------ layout
+    def _dock(self, title: str, widget: QWidget, area: Qt.DockWidgetArea) -> QDockWidget:
+        dock = QDockWidget(title, self)
+        dock.setObjectName(f"dock_{title.lower()}")
+        dock.setWidget(widget)
+        dock.setFeatures(
+            QDockWidget.DockWidgetFeature.DockWidgetMovable
+            | QDockWidget.DockWidgetFeature.DockWidgetFloatable
+        )
+        self.addDockWidget(area, dock)
+        return dock
+
+    def _build_menus(self) -> None:
+        file_menu = self.menuBar().addMenu("&File")
+        quit_action = QAction("&Quit", self)
+        quit_action.setShortcut("Ctrl+Q")
+        quit_action.triggered.connect(self.close)
+        file_menu.addAction(quit_action)
+
+        view_menu = self.menuBar().addMenu("&View")
+        self.participant_menu = QMenu("Open &participant window on", self)
+        self.participant_menu.aboutToShow.connect(self._fill_screen_menu)
+        view_menu.addMenu(self.participant_menu)
+        self._fill_screen_menu()
+        self.close_participant_action = QAction("&Close participant window", self)
+        self.close_participant_action.triggered.connect(self.close_participant_window)
+        self.close_participant_action.setEnabled(False)
+        view_menu.addAction(self.close_participant_action)
+
+    def _fill_screen_menu(self) -> None:
+        self.participant_menu.clear()
+        for index, screen in enumerate(QGuiApplication.screens()):
+            geometry = screen.geometry()
+            label = f"Screen {index + 1}: {screen.name()} ({geometry.width()}×{geometry.height()})"
+            action = QAction(label, self)
+            action.triggered.connect(lambda _=False, i=index: self.open_participant_window(i))
+            self.participant_menu.addAction(action)
+
+    # ------------------------------------------------------------------ participant window
+    def open_participant_window(self, screen_index: int = -1, full_screen: bool = True) -> None:
+        """Show the participant window on screen ``screen_index`` (−1: the last screen).
+
+        With two screens the last one is usually the participant's.  Opening it again moves it.
+        """
+        screens = QGuiApplication.screens()
+        screen = (
+            screens[screen_index]
+            if screens and -len(screens) <= screen_index < len(screens)
+            else QGuiApplication.primaryScreen()
+        )
+        if self.participant_window is None:
+            window = ParticipantWindow(self._factory)
+            window.closed.connect(self._on_participant_closed)
+            window.view.gl_failed.connect(self._on_view_failed)
+            window.view.draw_failed.connect(self._on_view_failed)
+            self.loop.add_view(window.view)
+            self.participant_window = window
+        self.participant_window.show_on(screen, full_screen)
+        self.close_participant_action.setEnabled(True)
+
+    def close_participant_window(self) -> None:
+        """Close the participant window if open."""
+        if self.participant_window is not None:
+            self.participant_window.close()
+
+    def _on_participant_closed(self) -> None:
+        window = self.participant_window
+        if window is not None:
+            self.loop.remove_view(window.view)
+            window.deleteLater()
+        self.participant_window = None
+        self.close_participant_action.setEnabled(False)
+
+    # ------------------------------------------------------------------ slots
+    def _on_message(self, message: DeskMessage) -> None:
+        self.messages.add_message(message)
+        if message.level is not Level.INFO:
+            self.statusBar().showMessage(f"{message.level.value.upper()}: {message.text}", 15000)
+        else:
+            self.statusBar().showMessage(message.text, 5000)
+
+    def _on_view_failed(self, text: str) -> None:
+        self.controller.report(Level.ERROR, text, "render")
+
+    def _on_state_changed(self, state: DeskState) -> None:
+        if state is DeskState.IDLE:
+            self.session_label.setText("No session")
+
+    def _on_status_timer(self) -> None:
+        summary = self.view.stats.summary()
+        self.frame_label.setText(summary.text() if summary.frames else "– fps")
+        t = self.controller.session_time()
+        session = self.controller.session
+        if t is not None and session is not None:
+            minutes, seconds = divmod(int(t), 60)
+            self.session_label.setText(f"● {session.folder.name} {minutes:02d}:{seconds:02d}")
+            self.session_panel.refresh_time()
+
+    def closeEvent(self, event: QCloseEvent) -> None:
+        """Stop the session (logged as ``quit``), the loop and the participant window."""
+        self._status_timer.stop()
+        self.loop.stop()
+        self.close_participant_window()
+        self.controller.shutdown()
+        super().closeEvent(event)

@@ -1,0 +1,218 @@
+"""The character view: a ``QOpenGLWidget`` in which pyrender draws into the widget's own FBO.
+
+pyrender normally binds framebuffer 0; here
+:class:`~woz_app.render.framebuffer.FramebufferRenderer` binds
+``defaultFramebufferObject()`` instead, so the frame lands directly in the widget (no offscreen
+copy).  Each view owns its scene, drawable and renderer, created in :meth:`initializeGL` with
+the view's context current.  A view that cannot get a usable GL context (or whose drawable
+fails to build) paints a dark red background and emits :attr:`CharacterView.gl_failed` with a
+message; a frame that fails to draw emits :attr:`CharacterView.draw_failed` once per distinct
+message, and the next frame is tried as usual.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+
+from PySide6.QtCore import QPointF, Qt, Signal
+from PySide6.QtGui import QMouseEvent, QWheelEvent
+from PySide6.QtOpenGLWidgets import QOpenGLWidget
+from PySide6.QtWidgets import QWidget
+
+from woz_app.control import FrameStats
+from woz_app.motion import Pose
+from woz_app.render import OrbitCamera
+from woz_app.render.framebuffer import FramebufferRenderer
+from woz_app.render.scene import CharacterScene, Drawable
+
+__all__ = ["CharacterView"]
+
+_log = logging.getLogger(__name__)
+
+
+class CharacterView(QOpenGLWidget):
+    """Draws the character.
+
+    Parameters
+    ----------
+    drawable_factory
+        Makes this view's drawable (called once, in ``initializeGL``).
+    camera
+        Initial camera.
+    interactive
+        Whether the mouse orbits (left drag), pans (right/middle drag) and zooms (wheel).
+    shadows
+        Whether the key light casts shadows.
+    """
+
+    gl_failed = Signal(str)
+    """The view cannot draw at all (no GL context, GL too old, drawable failed)."""
+    draw_failed = Signal(str)
+    """One frame failed to draw (reported once per distinct message)."""
+    camera_changed = Signal()
+
+    def __init__(
+        self,
+        drawable_factory: Callable[[], Drawable],
+        camera: OrbitCamera | None = None,
+        *,
+        interactive: bool = True,
+        shadows: bool = False,
+        parent: QWidget | None = None,
+    ) -> None:
+        super().__init__(parent)
+        self._factory = drawable_factory
+        self._camera = camera or OrbitCamera()
+        self._interactive = interactive
+        self._shadows = shadows
+        self._renderer: FramebufferRenderer | None = None
+        self._scene: CharacterScene | None = None
+        self._pose: Pose | None = None
+        self._last_mouse: QPointF | None = None
+        self._failure: str | None = None
+        self._last_draw_error: str | None = None
+        self.gl_info = ""
+        self.stats = FrameStats()
+        self.sample_ms = 0.0
+        self.setMinimumSize(320, 240)
+        self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def failure(self) -> str | None:
+        """Why the view cannot draw, or ``None`` when it can."""
+        return self._failure
+
+    @property
+    def ready(self) -> bool:
+        """Whether GL and the scene are set up."""
+        return self._scene is not None and self._failure is None
+
+    @property
+    def camera(self) -> OrbitCamera:
+        """The current camera."""
+        return self._camera
+
+    def set_camera(self, camera: OrbitCamera) -> None:
+        """Move the camera and repaint."""
+        self._camera = camera
+        if self._scene is not None:
+            self._scene.set_camera(camera)
+        self.camera_changed.emit()
+        self.update()
+
+    def set_pose(self, pose: Pose, sample_ms: float = 0.0) -> None:
+        """Show ``pose`` at the next paint (``sample_ms``: time spent producing it)."""
+        self._pose = pose
+        self.sample_ms = sample_ms
+        self.update()
+
+    # ------------------------------------------------------------------ GL
+    def initializeGL(self) -> None:
+        """Create the renderer and the scene with this view's context current."""
+        ctx = self.context()
+        if ctx is None or not ctx.isValid():
+            self._fail("No OpenGL context could be created for the character view.")
+            return
+        fmt = ctx.format()
+        if (fmt.majorVersion(), fmt.minorVersion()) < (3, 3):
+            self._fail(
+                f"The character view needs OpenGL 3.3 or newer; this display offers "
+                f"{fmt.majorVersion()}.{fmt.minorVersion()}."
+            )
+            return
+        try:
+            ratio = self.devicePixelRatioF()
+            self._renderer = FramebufferRenderer(
+                max(1, int(self.width() * ratio)),
+                max(1, int(self.height() * ratio)),
+                shadows=self._shadows,
+            )
+            self.gl_info = self._renderer.gl_info()
+            self._scene = CharacterScene(self._factory(), self._camera)
+        except Exception as exc:  # GL/driver/drawable failures: shown, not fatal
+            self._fail(f"The character view cannot be set up: {exc}")
+            return
+        ctx.aboutToBeDestroyed.connect(self._release)
+        _log.info("character view: OpenGL %s", self.gl_info)
+
+    def paintGL(self) -> None:
+        """Draw the current pose into the widget's framebuffer."""
+        from OpenGL import GL
+
+        if self._renderer is None or self._scene is None:
+            GL.glClearColor(0.3, 0.05, 0.05, 1.0)
+            GL.glClear(GL.GL_COLOR_BUFFER_BIT)
+            return
+        start = time.perf_counter()
+        try:
+            if self._pose is not None:
+                self._scene.update(self._pose)
+            ratio = self.devicePixelRatioF()
+            self._renderer.draw(
+                self._scene,
+                self.defaultFramebufferObject(),
+                int(self.width() * ratio),
+                int(self.height() * ratio),
+            )
+        except Exception as exc:  # the frame boundary: report, keep the loop running
+            message = f"A frame could not be drawn: {exc}"
+            if message != self._last_draw_error:
+                self._last_draw_error = message
+                _log.exception("frame draw failed")
+                self.draw_failed.emit(message)
+            return
+        self._last_draw_error = None
+        self.stats.add(start, (time.perf_counter() - start) * 1e3 + self.sample_ms)
+
+    def _fail(self, message: str) -> None:
+        self._failure = message
+        self._renderer = None
+        self._scene = None
+        _log.error("%s", message)
+        self.gl_failed.emit(message)
+
+    def _release(self) -> None:
+        renderer = self._renderer
+        self._renderer = None
+        if renderer is not None and self.context() is not None:
+            self.makeCurrent()
+            try:
+                renderer.delete()
+            except Exception as exc:  # releasing GL objects at shutdown must not crash
+                _log.debug("releasing the renderer failed: %s", exc)
+            self.doneCurrent()
+
+    # ------------------------------------------------------------------ mouse
+    def mousePressEvent(self, event: QMouseEvent) -> None:
+        """Start a drag."""
+        self._last_mouse = event.position()
+        event.accept()
+
+    def mouseMoveEvent(self, event: QMouseEvent) -> None:
+        """Orbit (left button) or pan (right/middle button)."""
+        if not self._interactive or self._last_mouse is None:
+            return
+        pos = event.position()
+        dx, dy = pos.x() - self._last_mouse.x(), pos.y() - self._last_mouse.y()
+        self._last_mouse = pos
+        buttons = event.buttons()
+        if buttons & Qt.MouseButton.LeftButton:
+            self.set_camera(self._camera.orbited(dx, dy))
+        elif buttons & (Qt.MouseButton.RightButton | Qt.MouseButton.MiddleButton):
+            scale = self._camera.distance_m / max(self.height(), 1)
+            self.set_camera(self._camera.panned(-dx * scale, dy * scale))
+        event.accept()
+
+    def mouseReleaseEvent(self, event: QMouseEvent) -> None:
+        """End a drag."""
+        self._last_mouse = None
+        event.accept()
+
+    def wheelEvent(self, event: QWheelEvent) -> None:
+        """Zoom: one notch (120 units) = 10 % closer or further."""
+        if self._interactive:
+            self.set_camera(self._camera.zoomed(event.angleDelta().y() / 120.0))
+        event.accept()

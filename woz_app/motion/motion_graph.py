@@ -1,0 +1,333 @@
+"""The :class:`MotionGraph` motion: clips joined at low-distance transition points.
+
+Construction (after Kovar et al. and Piavca's motion-graph builder) samples every clip at
+``rate`` Hz and compares every frame of every clip with every frame of every clip (itself
+included): the distance of frames ``i`` and ``j`` is the RMS, over the joints the clips define,
+of the geodesic joint-angle difference (the norm of ``log(qᵢ⁻¹·qⱼ)``), averaged over a window of
+``window`` seconds centred on the two frames, in **degrees**.  Local minima of that distance
+below ``threshold`` are the transitions (within one clip, pairs closer than ``min_gap``
+seconds are not).  A transition from clip A at time ``s`` to clip B at time ``d`` cross-fades
+(smoothstep, ``blend`` seconds) from A continuing after ``s`` into B starting at ``d``.
+
+Playing: the graph walks from the start of the first clip.  At each transition point the walk
+either continues in the current clip or takes one of the transitions from there:
+
+* ``mode="random"``: uniformly among those options, from the motion's seeded generator;
+* ``mode="event"``: it stays in the current clip (taking transitions back into the same clip
+  when at the end) until an event names a clip; then it follows the fewest-transition route
+  there.
+
+In both modes an event naming a clip (its ``name``) routes the walk there.  At a clip's end
+with no transition to take, the walk cross-fades into the start of a clip (the routed one, or in
+random mode a random one, in event mode the same one).  Only one cross-fade runs at a time
+(no transition point is used within ``blend`` s of entering a clip), so the work per sample is
+bounded: at most two clip samples and one cross-fade.  Duration: ``inf``.  Stateful: time must
+move forward; sampling earlier than the last sample restarts the walk.
+
+Constructor keywords (XML attributes map onto them)
+---------------------------------------------------
+``MotionGraph(clips, *, threshold=10.0, blend=0.3, mode="random", window=0.2, rate=20.0,
+min_gap=0.5, layout=None, name=None)``
+    ``clips``: named motions (finite durations ≥ ``blend``) or ClipData; ``threshold``: degrees;
+    ``blend``, ``window``, ``min_gap``: seconds; ``rate``: Hz.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar, Literal
+
+import numpy as np
+from scipy.ndimage import minimum_filter
+
+from woz_app.motion import ops
+from woz_app.motion.base import Motion, align_layouts
+from woz_app.motion.clip import ClipData
+from woz_app.motion.errors import MotionError
+from woz_app.motion.keyframes import Keyframes
+from woz_app.motion.pca import sample_frames
+from woz_app.motion.pose import ChannelLayout, FloatArray, Pose
+
+__all__ = ["MotionGraph", "Transition", "find_transitions"]
+
+GraphMode = Literal["random", "event"]
+
+
+@dataclass(frozen=True)
+class Transition:
+    """A transition from ``source`` clip at ``source_time`` to ``target`` at ``target_time``.
+
+    Attributes
+    ----------
+    source, target
+        Clip indices.
+    source_time, target_time
+        Seconds in each clip.
+    distance
+        The windowed pose distance in degrees (RMS joint angle).
+    """
+
+    source: int
+    source_time: float
+    target: int
+    target_time: float
+    distance: float
+
+
+def _frame_distances(ra: FloatArray, rb: FloatArray, joints: FloatArray) -> FloatArray:
+    """Mean squared joint angle (rad²) between every frame of ``ra`` and of ``rb``."""
+    out = np.zeros((ra.shape[0], rb.shape[0]))
+    for j in joints:
+        dots = np.abs(ra[:, j] @ rb[:, j].T)
+        ang = 2.0 * np.arccos(np.clip(dots, 0.0, 1.0))
+        out += ang * ang
+    result: FloatArray = out / max(1, len(joints))
+    return result
+
+
+def _windowed(d2: FloatArray, half: int) -> FloatArray:
+    """Average ``d2`` along diagonals over ``2·half + 1`` frames; ``inf`` where incomplete."""
+    n, m = d2.shape
+    out = np.full((n, m), np.inf)
+    if n <= 2 * half or m <= 2 * half:
+        return out
+    acc = np.zeros((n - 2 * half, m - 2 * half))
+    for k in range(2 * half + 1):
+        acc += d2[k : n - 2 * half + k, k : m - 2 * half + k]
+    out[half : n - half, half : m - half] = acc / (2 * half + 1)
+    return out
+
+
+def find_transitions(
+    clips: Sequence[Motion],
+    *,
+    threshold: float = 10.0,
+    window: float = 0.2,
+    rate: float = 20.0,
+    min_gap: float = 0.5,
+    blend: float = 0.3,
+) -> list[Transition]:
+    """The transitions between ``clips`` (see the module docstring), sorted by source."""
+    layout, rots, _, jmask, _ = sample_frames(clips, rate)
+    del layout
+    joints = np.flatnonzero(jmask)
+    if joints.size == 0:
+        raise MotionError("MotionGraph: the clips define no joint rotations to compare")
+    half = max(0, int(round(window * rate / 2.0)))
+    limit = math.radians(threshold) ** 2
+    found: list[Transition] = []
+    for a, ra in enumerate(rots):
+        for b, rb in enumerate(rots):
+            d = _windowed(_frame_distances(ra, rb, joints), half)
+            if not np.isfinite(d).any():
+                continue
+            minima = (d == minimum_filter(d, size=3, mode="nearest")) & (d <= limit)
+            candidates = sorted(
+                (float(d[i, j]), int(i), int(j)) for i, j in zip(*np.nonzero(minima), strict=True)
+            )
+            kept: list[tuple[float, float]] = []
+            for value, i, j in candidates:
+                s, t = i / rate, j / rate
+                if a == b and abs(s - t) < min_gap:
+                    continue
+                if s + blend > clips[a].duration + 1e-9 or t + blend > clips[b].duration + 1e-9:
+                    continue
+                # keep the best of neighbouring minima (a flat valley gives many)
+                if any(abs(s - ks) < min_gap and abs(t - kt) < min_gap for ks, kt in kept):
+                    continue
+                kept.append((s, t))
+                found.append(Transition(a, s, b, t, math.degrees(math.sqrt(value))))
+    found.sort(key=lambda tr: (tr.source, tr.source_time, tr.target, tr.target_time))
+    return found
+
+
+class MotionGraph(Motion):
+    """Clips joined at transition points, walked at random or by events (module docstring)."""
+
+    uses_rng: ClassVar[bool] = True
+    stateful: ClassVar[bool] = True
+
+    def __init__(
+        self,
+        clips: Sequence[Motion | ClipData],
+        *,
+        threshold: float = 10.0,
+        blend: float = 0.3,
+        mode: GraphMode | str = "random",
+        window: float = 0.2,
+        rate: float = 20.0,
+        min_gap: float = 0.5,
+        layout: ChannelLayout | None = None,
+        name: str | None = None,
+    ) -> None:
+        motions = [c if isinstance(c, Motion) else Keyframes(c) for c in clips]
+        if not motions:
+            raise MotionError("MotionGraph: needs at least one clip")
+        if mode not in ("random", "event"):
+            raise MotionError(f"MotionGraph: mode must be 'random' or 'event', got {mode!r}")
+        if not blend >= 0 or not threshold > 0 or not rate > 0 or not window >= 0:
+            raise MotionError("MotionGraph: blend/window >= 0, threshold and rate > 0 needed")
+        for m in motions:
+            if not math.isfinite(m.duration) or m.duration < blend:
+                raise MotionError(
+                    f"MotionGraph: clip {m!r} needs a finite duration of at least blend={blend} s"
+                )
+        self.name = name
+        self.mode: GraphMode = "random" if mode == "random" else "event"
+        self.blend = float(blend)
+        self.clips: tuple[Motion, ...] = tuple(motions)
+        self.layout = align_layouts(self.clips, layout)
+        self.transitions = find_transitions(
+            self.clips,
+            threshold=threshold,
+            window=window,
+            rate=rate,
+            min_gap=min_gap,
+            blend=blend,
+        )
+        self._by_source: list[list[Transition]] = [[] for _ in motions]
+        for tr in self.transitions:
+            self._by_source[tr.source].append(tr)
+        self._points = [self._groups(c) for c in range(len(motions))]
+        self._names = {m.name: i for i, m in enumerate(motions) if m.name}
+        self._hops = self._routes()
+        self.on_restart()
+
+    # ------------------------------------------------------------------ structure
+    @property
+    def children(self) -> Sequence[Motion]:
+        """The clips."""
+        return self.clips
+
+    @property
+    def duration(self) -> float:
+        """Unbounded."""
+        return math.inf
+
+    def _routes(self) -> list[list[int]]:
+        """``hops[a][b]``: the next clip on a fewest-transition route from a to b (-1: none)."""
+        n = len(self.clips)
+        succ = [sorted({tr.target for tr in self._by_source[a]}) for a in range(n)]
+        hops = [[-1] * n for _ in range(n)]
+        for a in range(n):
+            first: dict[int, int] = {a: a}
+            queue = deque([a])
+            while queue:
+                c = queue.popleft()
+                for nxt in succ[c]:
+                    if nxt not in first:
+                        first[nxt] = nxt if c == a else first[c]
+                        queue.append(nxt)
+            for b, via in first.items():
+                hops[a][b] = via
+        return hops
+
+    # ------------------------------------------------------------------ live state
+    def on_restart(self) -> None:
+        """Start again at the beginning of the first clip."""
+        self._clip = 0
+        self._offset = 0.0  # clip time at _entered
+        self._entered = 0.0  # graph time the current clip was entered
+        self._settled = 0.0  # clip time before which no transition is taken (fade running)
+        self._fade: tuple[int, float, float] | None = None  # (clip, clip time, graph time)
+        self._target: int | None = None
+        self._last_t = 0.0
+
+    def handle_event(self, event: str, t: float) -> None:
+        """An event naming a clip routes the walk there."""
+        del t
+        idx = self._names.get(event)
+        if idx is not None and idx != self._clip:
+            self._target = idx
+
+    @property
+    def current_clip(self) -> int:
+        """Index of the clip playing now."""
+        return self._clip
+
+    def _next_point(self) -> tuple[float, list[Transition]]:
+        """Graph time of the next decision point and the transitions available there."""
+        for tr_group_time, group in self._points[self._clip]:
+            if tr_group_time > self._offset + 1e-9 and tr_group_time >= self._settled - 1e-9:
+                return self._entered + tr_group_time - self._offset, group
+        end = self.clips[self._clip].duration
+        return self._entered + end - self._offset, []
+
+    def _groups(self, clip: int) -> list[tuple[float, list[Transition]]]:
+        groups: list[tuple[float, list[Transition]]] = []
+        for tr in self._by_source[clip]:
+            if groups and abs(groups[-1][0] - tr.source_time) < 1e-9:
+                groups[-1][1].append(tr)
+            else:
+                groups.append((tr.source_time, [tr]))
+        return groups
+
+    def _decide(self, at: float, options: list[Transition]) -> None:
+        clip_time = self._offset + at - self._entered
+        at_end = clip_time >= self.clips[self._clip].duration - 1e-9
+        choice: Transition | None = None
+        if self._target is not None:
+            via = self._hops[self._clip][self._target]
+            toward = [tr for tr in options if tr.target == via]
+            if toward:
+                choice = toward[0]
+            elif at_end:
+                self._jump(at, via if via >= 0 else self._target, 0.0)
+                return
+        elif self.mode == "random":
+            count = len(options) + (0 if at_end else 1)
+            k = int(self.rng.integers(count)) if count > 1 else 0
+            if k < len(options):
+                choice = options[k]
+            elif at_end:
+                self._jump(at, int(self.rng.integers(len(self.clips))), 0.0)
+                return
+        else:
+            same = [tr for tr in options if tr.target == self._clip]
+            if at_end:
+                choice = same[0] if same else None
+                if choice is None:
+                    self._jump(at, self._clip, 0.0)
+                    return
+        if choice is not None:
+            self._jump(at, choice.target, choice.target_time)
+        else:
+            # continue in this clip: advance past this point
+            self._offset = clip_time
+            self._entered = at
+
+    def _jump(self, at: float, clip: int, clip_time: float) -> None:
+        old_time = self._offset + at - self._entered
+        self._fade = (self._clip, old_time, at) if self.blend > 0 else None
+        self._clip = clip
+        self._offset = clip_time
+        self._entered = at
+        self._settled = clip_time + self.blend
+        if self._target == clip:
+            self._target = None
+
+    def _advance(self, t: float) -> None:
+        if t < self._last_t - 1e-12:
+            self.restart()
+        self._last_t = t
+        for _ in range(10_000):
+            when, options = self._next_point()
+            if when > t:
+                break
+            self._decide(when, options)
+        if self._fade is not None and t - self._fade[2] >= self.blend:
+            self._fade = None
+
+    def sample(self, t: float) -> Pose:
+        """The pose at graph time ``t`` (advances the walk up to ``t``)."""
+        self._advance(t)
+        pose = self.clips[self._clip].sample(self._offset + t - self._entered)
+        if self._fade is not None:
+            clip, clip_time, started = self._fade
+            old = self.clips[clip].sample(clip_time + t - started)
+            w = ops.smoothstep((t - started) / self.blend)
+            pose = ops.crossfade(old, pose, w)
+        return pose

@@ -1,0 +1,225 @@
+"""A loaded character as a pyrender drawable: :class:`CharacterMesh` (CPU-deformed, GPU-drawn).
+
+pyrender has no GPU skinning and uploads a primitive's vertex buffer once, when the mesh first
+enters a renderer's context (formats.md §1.5).  Rebuilding meshes every frame would re-create
+VAOs and re-upload indices and textures, so this module keeps the pyrender objects and, each
+frame, overwrites the primitive's existing vertex buffer in place:
+
+* pyrender interleaves ``[position(3), normal(3), texcoord_0(2)?, color_0(4)?]`` float32 per
+  vertex in ``primitive._buffers[0]`` (``Primitive._add_to_context``);
+* :class:`CharacterMesh` keeps a host copy of that interleaved array per primitive, writes the
+  deformed positions and normals into its first six columns and calls ``glBufferSubData`` on the
+  primitive's buffer (one call per primitive, in the current GL context: ``update`` runs on the
+  render thread, as the :class:`~woz_app.render.scene.Drawable` protocol requires);
+* before the first upload (no buffer yet) the arrays are put on the primitive instead, so the
+  first frame is uploaded with the current pose.
+
+Vertices come out of the deformer in character space (VRM 0.x already turned to face +Z), so the
+drawable's nodes are identity; the scene's character root applies the pose's root channels.
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pyrender
+
+from woz_app.character.animation import animated_state
+from woz_app.character.character_file import load_character
+from woz_app.character.deform import Deformer
+from woz_app.character.model import Character, Material
+from woz_app.motion import Pose
+
+__all__ = ["CharacterMesh", "bundled_character_path", "load_character_drawable"]
+
+_log = logging.getLogger(__name__)
+
+
+def bundled_character_path() -> Path | None:
+    """Return the first character folder under the repository's ``characters/``, or ``None``."""
+    root = Path(__file__).resolve().parents[2] / "characters"
+    if not root.is_dir():
+        return None
+    for folder in sorted(p for p in root.iterdir() if p.is_dir()):
+        if (folder / "character.toml").is_file() or any(
+            f.suffix.lower() in (".glb", ".gltf", ".vrm") for f in folder.iterdir()
+        ):
+            return folder
+    return None
+
+
+def _texture(material: Material) -> pyrender.Texture | None:
+    tex = material.base_color_texture
+    if tex is None:
+        return None
+    try:
+        from PIL import Image
+
+        with Image.open(io.BytesIO(tex.data)) as img:
+            rgba = np.asarray(img.convert("RGBA"), dtype=np.uint8)
+    except (OSError, ValueError) as exc:
+        _log.warning("texture %s not decoded: %s", tex.name, exc)
+        return None
+    sampler = pyrender.Sampler(magFilter=0x2601, minFilter=0x2703)  # LINEAR, LINEAR_MIPMAP_LINEAR
+    return pyrender.Texture(source=rgba, source_channels="RGBA", sampler=sampler)
+
+
+def _material(material: Material | None, with_uvs: bool) -> pyrender.MetallicRoughnessMaterial:
+    if material is None:
+        return pyrender.MetallicRoughnessMaterial(
+            baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.0, roughnessFactor=0.8
+        )
+    texture = _texture(material) if with_uvs else None
+    return pyrender.MetallicRoughnessMaterial(
+        name=material.name,
+        baseColorFactor=material.base_color_factor,
+        baseColorTexture=texture,
+        metallicFactor=0.0 if material.unlit else material.metallic_factor,
+        roughnessFactor=1.0 if material.unlit else material.roughness_factor,
+        emissiveFactor=material.emissive_factor,
+        alphaMode=material.alpha_mode,
+        alphaCutoff=material.alpha_cutoff,
+        doubleSided=material.double_sided,
+        smooth=True,
+    )
+
+
+class CharacterMesh:
+    """Draw and pose one :class:`~woz_app.character.model.Character` in one GL context.
+
+    Parameters
+    ----------
+    character
+        The loaded character.
+    clip, time_s
+        Optionally show one of the file's own animations at this time (seconds) as the base
+        pose under every Pose (for ``woz-app render --clip`` of a model's own clip).
+
+    Attributes
+    ----------
+    deform_ms, upload_ms
+        Wall time of the last update's CPU deformation and GL upload, in milliseconds.
+    """
+
+    def __init__(
+        self, character: Character, *, clip: str | None = None, time_s: float = 0.0
+    ) -> None:
+        self.character = character
+        self.deformer = Deformer(character)
+        self.deform_ms = 0.0
+        self.upload_ms = 0.0
+        self._base_local = None
+        self._base_weights: npt.NDArray[np.float64] | None = None
+        if clip is not None and character.animation(clip) is not None:
+            local, mesh_weights = animated_state(character, clip, time_s)
+            self._base_local = local
+            weights = self.deformer.default_weights.copy()
+            for mi, w in mesh_weights.items():
+                for ti, value in enumerate(w):
+                    weights[self.deformer.target_ids[(mi, ti)]] = value
+            self._base_weights = weights
+        pos, nrm = self._deform(Pose.empty())
+        self._prims: list[tuple[pyrender.Primitive, slice, npt.NDArray[np.float32]]] = []
+        self._nodes: list[pyrender.Node] = []
+        for mi, mesh in enumerate(character.meshes):
+            prims: list[pyrender.Primitive] = []
+            for pi, prim in enumerate(mesh.primitives):
+                if prim.indices.size == 0:
+                    continue
+                sl = self.deformer.slices[(mi, pi)]
+                mat = character.materials[prim.material] if prim.material is not None else None
+                uvs = prim.uvs
+                if mat is not None and mat.texcoord != 0:
+                    uvs = None
+                gl_uvs = None if uvs is None else np.column_stack([uvs[:, 0], 1.0 - uvs[:, 1]])
+                p = pyrender.Primitive(
+                    positions=pos[sl].copy(),
+                    normals=nrm[sl].copy(),
+                    texcoord_0=gl_uvs,
+                    color_0=prim.colors,
+                    indices=prim.indices,
+                    material=_material(mat, gl_uvs is not None),
+                    mode=4,
+                )
+                columns = [pos[sl], nrm[sl]]
+                if gl_uvs is not None:
+                    columns.append(gl_uvs)
+                if prim.colors is not None:
+                    columns.append(prim.colors)
+                host = np.ascontiguousarray(np.hstack(columns), dtype=np.float32)
+                self._prims.append((p, sl, host))
+                prims.append(p)
+            if prims:
+                pmesh = pyrender.Mesh(prims, name=mesh.name)
+                self._nodes.append(pyrender.Node(name=mesh.name, mesh=pmesh, matrix=np.eye(4)))
+
+    @property
+    def nodes(self) -> Sequence[pyrender.Node]:
+        """One node per mesh, identity matrices (vertices are already in character space)."""
+        return self._nodes
+
+    def _deform(self, pose: Pose) -> tuple[Any, Any]:
+        skel = self.character.skeleton
+        if self._base_local is None:
+            globals_ = skel.pose_globals(pose)
+        else:
+            base = self._base_local
+            rot = skel.local_rotations(pose, base.rotations)
+            globals_ = skel.global_matrices(type(base)(base.translations, rot, base.scales))
+        weights = self.deformer.target_weights(pose)
+        if self._base_weights is not None:
+            undefined = weights == self.deformer.default_weights
+            weights = np.where(undefined, self._base_weights, weights)
+        return self.deformer.deform(globals_, weights)
+
+    def update(self, pose: Pose) -> None:
+        """Deform for ``pose`` and overwrite the vertex buffers in place (GL thread only)."""
+        t0 = time.perf_counter()
+        pos, nrm = self._deform(pose)
+        t1 = time.perf_counter()
+        uploaded = False
+        for prim, sl, host in self._prims:
+            host[:, 0:3] = pos[sl]
+            host[:, 3:6] = nrm[sl]
+            buffers = getattr(prim, "_buffers", None)
+            if buffers:
+                if not uploaded:
+                    from OpenGL import GL
+
+                    uploaded = True
+                GL.glBindBuffer(GL.GL_ARRAY_BUFFER, buffers[0])
+                GL.glBufferSubData(GL.GL_ARRAY_BUFFER, 0, host.nbytes, host)
+            else:
+                prim.positions = host[:, 0:3].copy()
+                prim.normals = host[:, 3:6].copy()
+        if uploaded:
+            from OpenGL import GL
+
+            GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
+        t2 = time.perf_counter()
+        self.deform_ms = (t1 - t0) * 1e3
+        self.upload_ms = (t2 - t1) * 1e3
+
+
+def load_character_drawable(
+    path: Path | None, *, clip: str | None = None, time_s: float = 0.0
+) -> Any:
+    """Return a drawable for a character file/folder (``None``: the bundled character).
+
+    Falls back to the primitive figure when ``path`` is ``None`` and nothing is bundled.
+    Loader errors (``CharacterError``) propagate with their messages.
+    """
+    if path is None:
+        path = bundled_character_path()
+        if path is None:
+            from woz_app.render.figure import PrimitiveFigure
+
+            return PrimitiveFigure()
+    return CharacterMesh(load_character(path), clip=clip, time_s=time_s)

@@ -1,0 +1,118 @@
+"""Orbit camera maths: yaw/pitch/distance about a target, to a 4×4 camera pose (no GL).
+
+Angles in degrees; yaw 0 puts the camera on the +Z side of the target looking towards −Z,
+i.e. facing a character at identity rotation (which faces +Z).  Positive yaw moves the camera
+counter-clockwise seen from above (towards +X); positive pitch raises it.  The pose follows
+the OpenGL/pyrender camera convention: the camera looks down its local −Z with +Y up.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["OrbitCamera", "look_at"]
+
+FloatArray = npt.NDArray[np.float64]
+
+PITCH_LIMIT_DEG: Final = 85.0
+DISTANCE_RANGE_M: Final = (0.3, 30.0)
+
+
+def look_at(eye: npt.ArrayLike, target: npt.ArrayLike, up: npt.ArrayLike = (0, 1, 0)) -> FloatArray:
+    """Return the 4×4 pose of a camera at ``eye`` looking at ``target`` (−Z forward, +Y up).
+
+    Raises
+    ------
+    ValueError
+        If ``eye`` equals ``target`` or the view direction is parallel to ``up``.
+    """
+    e = np.asarray(eye, dtype=np.float64)
+    forward = np.asarray(target, dtype=np.float64) - e
+    norm = float(np.linalg.norm(forward))
+    if norm < 1e-9:
+        raise ValueError("look_at: eye and target coincide")
+    back = -forward / norm
+    right = np.cross(np.asarray(up, dtype=np.float64), back)
+    rnorm = float(np.linalg.norm(right))
+    if rnorm < 1e-9:
+        raise ValueError("look_at: view direction is parallel to up")
+    right /= rnorm
+    true_up = np.cross(back, right)
+    pose = np.eye(4)
+    pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = right, true_up, back, e
+    return pose
+
+
+@dataclass(frozen=True, slots=True)
+class OrbitCamera:
+    """A camera orbiting a target point.
+
+    Attributes
+    ----------
+    target
+        The point looked at, metres, scene space.
+    yaw_deg
+        Azimuth about +Y; 0 = on the +Z side of the target.
+    pitch_deg
+        Elevation, clamped to ±85°.
+    distance_m
+        Distance from the target, clamped to ``[0.3, 30]`` m.
+    yfov_deg
+        Vertical field of view.
+    """
+
+    target: tuple[float, float, float] = (0.0, 0.9, 0.0)
+    yaw_deg: float = 20.0
+    pitch_deg: float = 6.0
+    distance_m: float = 3.6
+    yfov_deg: float = 35.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pitch_deg", _clamp(self.pitch_deg, PITCH_LIMIT_DEG))
+        lo, hi = DISTANCE_RANGE_M
+        object.__setattr__(self, "distance_m", min(max(self.distance_m, lo), hi))
+
+    @property
+    def eye(self) -> FloatArray:
+        """Camera position ``(3,)`` in metres."""
+        yaw, pitch = math.radians(self.yaw_deg), math.radians(self.pitch_deg)
+        offset = np.array(
+            [math.sin(yaw) * math.cos(pitch), math.sin(pitch), math.cos(yaw) * math.cos(pitch)]
+        )
+        return np.asarray(self.target, dtype=np.float64) + self.distance_m * offset
+
+    def pose(self) -> FloatArray:
+        """Return the 4×4 camera pose (camera to scene)."""
+        return look_at(self.eye, self.target)
+
+    def orbited(self, dx_px: float, dy_px: float, deg_per_px: float = 0.4) -> OrbitCamera:
+        """Return the camera after a mouse drag of ``(dx_px, dy_px)`` pixels.
+
+        Dragging right turns the view to the right around the target (yaw decreases); dragging
+        down raises the camera (pitch increases), as in common 3-D viewers.
+        """
+        return replace(
+            self,
+            yaw_deg=(self.yaw_deg - dx_px * deg_per_px + 180.0) % 360.0 - 180.0,
+            pitch_deg=self.pitch_deg + dy_px * deg_per_px,
+        )
+
+    def zoomed(self, steps: float, factor: float = 0.9) -> OrbitCamera:
+        """Return the camera after ``steps`` wheel notches (positive = closer)."""
+        return replace(self, distance_m=self.distance_m * factor**steps)
+
+    def panned(self, dx_m: float, dy_m: float) -> OrbitCamera:
+        """Return the camera with its target moved ``dx_m`` right and ``dy_m`` up in view."""
+        pose = self.pose()
+        shift = pose[:3, 0] * dx_m + pose[:3, 1] * dy_m
+        target = np.asarray(self.target) + shift
+        return replace(self, target=(float(target[0]), float(target[1]), float(target[2])))
+
+
+def _clamp(value: float, limit: float) -> float:
+    return min(max(value, -limit), limit)

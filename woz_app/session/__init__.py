@@ -1,0 +1,82 @@
+"""The session log (DESIGN §7): clock, events, folder, writer thread and reader.
+
+A session is a folder ``sessions/<YYYYmmdd-HHMMSS>_<participant>/`` holding ``session.json``
+(who, what, which files, the clock's epoch) and ``events.jsonl`` (one event a line, ``t`` in
+seconds since session start).  This package is pure: the only clock it can read is the
+injected one inside :class:`SessionClock`, and it imports no Qt, GL or audio.
+
+>>> from woz_app.session import marker, Source
+>>> e = marker(2.0, "note")
+>>> (e.t, e.type, e.source is Source.OPERATOR, e.fields["text"])
+(2.0, 'marker', True, 'note')
+"""
+
+from __future__ import annotations
+
+from woz_app.session.clock import Clock, ClockEpoch, ManualClock, SessionClock
+from woz_app.session.errors import (
+    SessionError,
+    SessionFileError,
+    SessionLogError,
+    SessionStateError,
+)
+from woz_app.session.events import (
+    EVENT_TYPES,
+    Event,
+    JsonValue,
+    Source,
+    error,
+    marker,
+    parameter,
+    session_end,
+    session_start,
+    warning,
+)
+from woz_app.session.folder import create_session_folder, sanitise_participant, session_folder_name
+from woz_app.session.metadata import (
+    FileRef,
+    SessionMetadata,
+    file_sha256,
+    read_session_json,
+    write_session_json,
+)
+from woz_app.session.reader import EventLog, LoadedSession, load_session, read_events
+from woz_app.session.session import EVENTS_FILE, SESSION_FILE, Session
+from woz_app.session.writer import EventLogWriter
+
+__all__ = [
+    "EVENTS_FILE",
+    "EVENT_TYPES",
+    "SESSION_FILE",
+    "Clock",
+    "ClockEpoch",
+    "Event",
+    "EventLog",
+    "EventLogWriter",
+    "FileRef",
+    "JsonValue",
+    "LoadedSession",
+    "ManualClock",
+    "Session",
+    "SessionClock",
+    "SessionError",
+    "SessionFileError",
+    "SessionLogError",
+    "SessionMetadata",
+    "SessionStateError",
+    "Source",
+    "create_session_folder",
+    "error",
+    "file_sha256",
+    "load_session",
+    "marker",
+    "parameter",
+    "read_events",
+    "read_session_json",
+    "sanitise_participant",
+    "session_end",
+    "session_folder_name",
+    "session_start",
+    "warning",
+    "write_session_json",
+]

@@ -1,0 +1,203 @@
+"""``session.json``: who, what and with which files a session ran (DESIGN §7).
+
+:class:`SessionMetadata` holds what the desk knows when a session starts; files named in it
+(character, utterance library, behaviour) are recorded with the SHA-256 of their content so an
+analysis can tell exactly which version ran.  :func:`write_session_json` writes atomically
+(temporary file, then rename), so the file is always complete.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Final
+
+from woz_app.session.clock import ClockEpoch
+from woz_app.session.errors import SessionFileError
+from woz_app.session.events import JsonValue
+
+__all__ = [
+    "SESSION_FORMAT_VERSION",
+    "FileRef",
+    "SessionMetadata",
+    "file_sha256",
+    "read_session_json",
+    "write_session_json",
+]
+
+SESSION_FORMAT_VERSION: Final = 1
+"""Version of the session folder format written into ``session.json``."""
+
+
+def file_sha256(path: Path) -> str:
+    """Return the hex SHA-256 of a file, or of a folder's files (sorted relative paths + bytes).
+
+    Raises
+    ------
+    SessionFileError
+        If the path cannot be read.
+    """
+    digest = hashlib.sha256()
+    try:
+        if path.is_dir():
+            for sub in sorted(p for p in path.rglob("*") if p.is_file()):
+                digest.update(sub.relative_to(path).as_posix().encode() + b"\0")
+                digest.update(sub.read_bytes())
+        else:
+            with path.open("rb") as fh:
+                for chunk in iter(lambda: fh.read(1 << 20), b""):
+                    digest.update(chunk)
+    except OSError as exc:
+        raise SessionFileError(f"cannot read {path} to hash it: {exc}", path) from exc
+    return digest.hexdigest()
+
+
+@dataclass(frozen=True, slots=True)
+class FileRef:
+    """A file (or folder) a session used, with its content hash.
+
+    Attributes
+    ----------
+    path
+        The path as given (absolute paths are recommended).
+    sha256
+        Hex SHA-256 of the content (see :func:`file_sha256`).
+    """
+
+    path: str
+    sha256: str
+
+    @classmethod
+    def of(cls, path: Path) -> FileRef:
+        """Hash ``path`` now and return the reference."""
+        return cls(path=str(path), sha256=file_sha256(path))
+
+    def to_json(self) -> dict[str, JsonValue]:
+        """Return ``{"path": …, "sha256": …}``."""
+        return {"path": self.path, "sha256": self.sha256}
+
+
+@dataclass(frozen=True, slots=True)
+class SessionMetadata:
+    """The contents of ``session.json``.
+
+    Attributes
+    ----------
+    participant
+        Participant ID as typed (the folder name uses the sanitised form).
+    condition, operator, notes
+        Free text from the session panel; may be empty.
+    app_version
+        ``woz_app.__version__``.
+    git_revision
+        The commit the program ran from, when known.
+    character, utterances, behaviour
+        Files used, with content hashes; ``None`` when not used.
+    seed
+        Seed of the behaviours' random generators, when set.
+    extra
+        Further JSON fields (devices, parameters …).
+    """
+
+    participant: str
+    condition: str = ""
+    operator: str = ""
+    notes: str = ""
+    app_version: str = ""
+    git_revision: str | None = None
+    character: FileRef | None = None
+    utterances: FileRef | None = None
+    behaviour: FileRef | None = None
+    seed: int | None = None
+    extra: Mapping[str, JsonValue] = field(default_factory=dict)
+
+    def to_json(
+        self,
+        epoch: ClockEpoch | None,
+        folder_name: str = "",
+        end: Mapping[str, JsonValue] | None = None,
+    ) -> dict[str, JsonValue]:
+        """Return the ``session.json`` object.
+
+        Parameters
+        ----------
+        epoch
+            The session clock's epoch (``clock_epoch``: wall-clock seconds at ``t = 0``).
+        folder_name
+            The session folder's name (recorded for convenience).
+        end
+            Fields known only at the end (``duration_s``, ``end_reason``) or ``None``.
+        """
+
+        def ref(r: FileRef | None) -> JsonValue:
+            return None if r is None else r.to_json()
+
+        out: dict[str, JsonValue] = {
+            "format_version": SESSION_FORMAT_VERSION,
+            "session": folder_name,
+            "participant": self.participant,
+            "condition": self.condition,
+            "operator": self.operator,
+            "notes": self.notes,
+            "app_version": self.app_version,
+            "git_revision": self.git_revision,
+            "character": ref(self.character),
+            "utterances": ref(self.utterances),
+            "behaviour": ref(self.behaviour),
+            "seed": self.seed,
+            "clock_epoch": None if epoch is None else epoch.wall_time_s,
+            "clock": "monotonic seconds since session start (time.perf_counter_ns)",
+        }
+        out.update(self.extra)
+        if end is not None:
+            out.update(end)
+        return out
+
+
+def write_session_json(folder: Path, data: Mapping[str, JsonValue]) -> Path:
+    """Write ``folder/session.json`` atomically and return its path.
+
+    Raises
+    ------
+    SessionFileError
+        If the file cannot be written (or ``data`` is not JSON-serialisable).
+    """
+    target = folder / "session.json"
+    tmp = folder / ".session.json.tmp"
+    try:
+        text = json.dumps(data, indent=2, ensure_ascii=False, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise SessionFileError(f"session metadata is not valid JSON: {exc}", target) from exc
+    try:
+        with tmp.open("w", encoding="utf-8") as fh:
+            fh.write(text + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise SessionFileError(f"cannot write {target}: {exc.strerror or exc}", target) from exc
+    return target
+
+
+def read_session_json(folder: Path) -> dict[str, Any]:
+    """Return the parsed ``folder/session.json``.
+
+    Raises
+    ------
+    SessionFileError
+        If it is missing, unreadable or not a JSON object.
+    """
+    path = folder / "session.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SessionFileError(f"cannot read {path}: {exc.strerror or exc}", path) from exc
+    except json.JSONDecodeError as exc:
+        raise SessionFileError(f"{path} is not valid JSON: {exc}", path) from exc
+    if not isinstance(data, dict):
+        raise SessionFileError(f"{path} does not hold a JSON object", path)
+    return data

@@ -1,0 +1,188 @@
+"""A running session: its folder, ``session.json``, clock and event log writer together.
+
+:meth:`Session.open` creates the folder (never overwriting one), starts the clock, writes
+``session.json`` and logs ``session_start`` at ``t = 0``; :meth:`Session.log` appends events;
+:meth:`Session.close` logs ``session_end``, stops the writer and adds the end fields
+(``duration_s``, ``end_reason``) to ``session.json``.
+
+>>> import tempfile, datetime
+>>> from woz_app.session import ManualClock, SessionMetadata, marker
+>>> clock = ManualClock()
+>>> with tempfile.TemporaryDirectory() as root:
+...     s = Session.open(Path(root), SessionMetadata(participant="P01"), clock,
+...                      when=datetime.datetime(2026, 1, 2, 3, 4, 5))
+...     clock.advance(1.0)
+...     s.log(marker(s.now(), "hello"))
+...     s.close()
+...     s.folder.name
+'20260102-030405_P01'
+"""
+
+from __future__ import annotations
+
+import logging
+from datetime import datetime
+from pathlib import Path
+from typing import Literal
+
+from woz_app.session.clock import Clock, ClockEpoch
+from woz_app.session.errors import SessionStateError
+from woz_app.session.events import Event, session_end, session_start
+from woz_app.session.folder import create_session_folder
+from woz_app.session.metadata import SessionMetadata, write_session_json
+from woz_app.session.writer import EventLogWriter
+
+__all__ = ["EVENTS_FILE", "SESSION_FILE", "Session"]
+
+_log = logging.getLogger(__name__)
+
+EVENTS_FILE = "events.jsonl"
+SESSION_FILE = "session.json"
+
+
+class Session:
+    """An open session (use :meth:`open`).
+
+    Attributes
+    ----------
+    folder
+        The session folder.
+    metadata
+        What ``session.json`` records.
+    epoch
+        The clock's epoch at ``t = 0``.
+    """
+
+    def __init__(
+        self,
+        folder: Path,
+        metadata: SessionMetadata,
+        clock: Clock,
+        epoch: ClockEpoch,
+        writer: EventLogWriter,
+    ) -> None:
+        self.folder = folder
+        self.metadata = metadata
+        self.epoch = epoch
+        self._clock = clock
+        self._writer = writer
+        self._closed = False
+        self._end_t: float | None = None
+
+    @classmethod
+    def open(
+        cls,
+        root: Path,
+        metadata: SessionMetadata,
+        clock: Clock,
+        when: datetime,
+        *,
+        collision: Literal["suffix", "error"] = "suffix",
+        fsync: bool = False,
+    ) -> Session:
+        """Create a session folder under ``root``, start ``clock`` and the log.
+
+        Parameters
+        ----------
+        root
+            The sessions directory.
+        metadata
+            Recorded in ``session.json``.
+        clock
+            Started here (``t = 0``); its epoch goes into ``session.json``.
+        when
+            Start time used for the folder name (the caller's wall clock, usually local time).
+        collision, fsync
+            See :func:`~woz_app.session.folder.create_session_folder` and
+            :class:`~woz_app.session.writer.EventLogWriter`.
+
+        Raises
+        ------
+        SessionFileError
+            If the folder or its files cannot be created.
+        """
+        folder = create_session_folder(root, metadata.participant, when, collision)
+        epoch = clock.start()
+        write_session_json(folder, metadata.to_json(epoch, folder.name))
+        writer = EventLogWriter(folder / EVENTS_FILE, fsync=fsync).start()
+        session = cls(folder, metadata, clock, epoch, writer)
+        session.log(session_start(0.0, participant=metadata.participant))
+        _log.info("session started in %s", folder)
+        return session
+
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` has been called."""
+        return self._closed
+
+    @property
+    def writer(self) -> EventLogWriter:
+        """The event log writer (for health checks)."""
+        return self._writer
+
+    @property
+    def events_path(self) -> Path:
+        """Path of ``events.jsonl``."""
+        return self.folder / EVENTS_FILE
+
+    def now(self) -> float:
+        """Return the session time in seconds (reads the injected clock)."""
+        return self._clock.now()
+
+    def log(self, event: Event) -> None:
+        """Append ``event`` to the log.
+
+        Raises
+        ------
+        SessionStateError
+            If the session is closed.
+        SessionLogError
+            If the event is not JSON-serialisable.
+        SessionFileError
+            If the writer thread has failed.
+        """
+        if self._closed:
+            raise SessionStateError(f"session {self.folder.name} is closed")
+        self._writer.write(event)
+
+    def check(self) -> None:
+        """Raise :class:`~woz_app.session.errors.SessionFileError` if the writer has failed."""
+        self._writer.check()
+
+    def close(self, t: float | None = None, reason: str = "operator") -> None:
+        """Log ``session_end`` at ``t`` (default: now), stop the writer, finish ``session.json``.
+
+        Closing twice does nothing.  The writer is stopped and ``session.json`` finished even
+        when logging ``session_end`` fails; the first error is raised afterwards.
+
+        Raises
+        ------
+        SessionFileError
+            If the writer failed during the session or the files cannot be finished.
+        """
+        if self._closed:
+            return
+        end_t = self._clock.now() if t is None else t
+        first_error: Exception | None = None
+        try:
+            self._writer.write(session_end(end_t, reason))
+        except Exception as exc:  # finish the files whatever happened, then report
+            first_error = exc
+        self._closed = True
+        self._end_t = end_t
+        try:
+            self._writer.close()
+        except Exception as exc:
+            first_error = first_error or exc
+        try:
+            write_session_json(
+                self.folder,
+                self.metadata.to_json(
+                    self.epoch, self.folder.name, {"duration_s": end_t, "end_reason": reason}
+                ),
+            )
+        except Exception as exc:
+            first_error = first_error or exc
+        _log.info("session %s closed after %.1f s", self.folder.name, end_t)
+        if first_error is not None:
+            raise first_error
