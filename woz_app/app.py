@@ -14,6 +14,7 @@ before the ``QApplication`` exists and before anything imports ``OpenGL``.
 from __future__ import annotations
 
 import logging
+import signal
 import subprocess
 import sys
 from collections.abc import Callable
@@ -34,9 +35,20 @@ if TYPE_CHECKING:
 
     from woz_app.gui.desk_window import DeskWindow
     from woz_app.gui.frame_loop import FrameLoop
+    from woz_app.motion import Motion
     from woz_app.render.scene import Drawable
 
-__all__ = ["Desk", "DeskOptions", "build_desk", "git_revision", "prepare_qt", "run_desk"]
+__all__ = [
+    "Desk",
+    "DeskOptions",
+    "build_desk",
+    "character_behaviour",
+    "default_motion",
+    "git_revision",
+    "prepare_qt",
+    "resolve_character",
+    "run_desk",
+]
 
 _log = logging.getLogger(__name__)
 
@@ -59,6 +71,10 @@ class DeskOptions:
         Open the participant window on this screen index at start (``None``: don't).
     seed
         Behaviour seed recorded in ``session.json``.
+    utterances
+        Utterance library folder (recorded with its hash in ``session.json``).
+    gl_samples
+        Multisampling of the GL views (0 = off; software GL runs about twice as fast without).
     """
 
     character: Path | None = None
@@ -66,6 +82,8 @@ class DeskOptions:
     rate_hz: float = 90.0
     participant_screen: int | None = None
     seed: int | None = None
+    gl_samples: int = 4
+    utterances: Path | None = None
 
 
 @dataclass(slots=True)
@@ -100,20 +118,25 @@ def git_revision(root: Path = REPO_ROOT) -> str | None:
     return out.stdout.strip() or None
 
 
-def prepare_qt(argv: list[str] | None = None) -> QApplication:
-    """Choose the GL platform, install the surface format and return the ``QApplication``."""
+def prepare_qt(argv: list[str] | None = None, gl_samples: int = 4) -> QApplication:
+    """Choose the GL platform, install the surface format and return the ``QApplication``.
+
+    An existing ``QApplication`` is returned as it is (its surface format was set before).
+    """
     ensure_gl_platform(qt=True)
     from PySide6.QtWidgets import QApplication
 
     from woz_app.gui.surface import install_default_surface_format
+    from woz_app.gui.theme import apply_dark_theme
 
     existing = QApplication.instance()
     if isinstance(existing, QApplication):
         return existing
-    install_default_surface_format()
+    install_default_surface_format(gl_samples)
     app = QApplication(argv if argv is not None else sys.argv[:1])
     app.setApplicationName("woz-app")
     app.setApplicationVersion(__version__)
+    apply_dark_theme(app)
     return app
 
 
@@ -129,6 +152,56 @@ def _drawable_factory(
         report(f"The character cannot be loaded ({exc}); showing the stand-in figure.")
         return PrimitiveFigure
     return lambda: load_drawable(character)
+
+
+def resolve_character(character: Path | None) -> Path | None:
+    """Return the character path to use: the given one, else the bundled character's folder."""
+    if character is not None:
+        return character
+    try:
+        from woz_app.render.character_mesh import bundled_character_path
+    except ImportError:
+        return None
+    found: Path | None = bundled_character_path()
+    return found
+
+
+def character_behaviour(character: Path | None) -> Path | None:
+    """Return the behaviour file of a character folder (``character.toml``'s ``behaviour``).
+
+    Raises
+    ------
+    WozError
+        If ``character.toml`` is invalid.
+    """
+    if character is None or not character.is_dir():
+        return None
+    toml = character / "character.toml"
+    if toml.is_file():
+        from woz_app.character.character_file import read_character_file
+
+        behaviour = read_character_file(toml).get("behaviour")
+        return behaviour if isinstance(behaviour, Path) else None
+    fallback = character / "behaviour.xml"
+    return fallback if fallback.is_file() else None
+
+
+def default_motion(behaviour: Path | None, report: Callable[[str], object]) -> Motion:
+    """Return the behaviour's ``main`` motion, or the built-in idle motion without one.
+
+    A behaviour that cannot be loaded is reported (with the file's own message) and the idle
+    motion runs instead, so the desk always starts.
+    """
+    if behaviour is None:
+        return idle_motion()
+    from woz_app.character.clip_files import clip_loaders
+    from woz_app.motion import ClipLoaders, load_behaviour
+
+    try:
+        return load_behaviour(behaviour, loaders=ClipLoaders(clip_loaders())).main
+    except (WozError, OSError, ValueError) as exc:
+        report(f"The behaviour {behaviour} cannot be loaded ({exc}); the idle motion runs.")
+        return idle_motion()
 
 
 def build_desk(
@@ -148,24 +221,34 @@ def build_desk(
     session_clock
         The clock sessions use (default: a fresh :class:`SessionClock`).
     """
-    app = prepare_qt()
+    app = prepare_qt(gl_samples=options.gl_samples)
     from woz_app.gui.desk_window import DeskWindow
     from woz_app.gui.frame_loop import FrameLoop
 
+    messages: list[str] = []
+    character = resolve_character(options.character)
+    try:
+        behaviour = character_behaviour(character)
+    except (WozError, OSError) as exc:
+        messages.append(f"The character settings cannot be read ({exc}).")
+        behaviour = None
+    factory = _drawable_factory(character, messages.append)
+    motion = default_motion(behaviour, messages.append)
     config = DeskConfig(
         sessions_dir=options.sessions_dir,
         app_version=__version__,
         git_revision=git_revision(),
-        character=options.character,
+        character=character if character is not None and character.exists() else None,
+        behaviour=behaviour,
+        utterances=options.utterances,
         seed=options.seed,
     )
     controller = DeskController(config, session_clock or SessionClock(), wall_clock)
-    factory = _drawable_factory(
-        options.character, lambda text: controller.report(Level.ERROR, text, "character")
-    )
+    for text in messages:
+        controller.report(Level.ERROR, text, "character")
     animation_clock = SessionClock()
     animation_clock.start()
-    loop = FrameLoop(idle_motion(), animation_clock.now, controller, options.rate_hz)
+    loop = FrameLoop(motion, animation_clock.now, controller, options.rate_hz)
     window = DeskWindow(controller, loop, factory)
     return Desk(app, window, controller, loop, animation_clock)
 
@@ -182,6 +265,25 @@ def run_desk(options: DeskOptions) -> int:
         desk.controller.report(Level.ERROR, f"{kind.__name__}: {exc}", "desk")
 
     sys.excepthook = excepthook
+    # Ctrl+C / SIGTERM close the window, which ends a running session properly ("quit").
+    # Python runs signal handlers only when it has control, so a timer hands it control.
+    from PySide6.QtCore import QTimer
+
+    def close_desk() -> None:
+        desk.window.close()
+        desk.app.quit()
+
+    def on_signal(signum: int, frame: object) -> None:
+        # The handler may run between any two bytecodes of the main thread, even inside
+        # paintGL, so it only schedules the close for the event loop.
+        del frame
+        _log.info("signal %d: closing the desk", signum)
+        QTimer.singleShot(0, close_desk)
+
+    previous_signals = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    wake = QTimer()
+    wake.timeout.connect(lambda: None)
+    wake.start(250)
     try:
         desk.window.show()
         if options.participant_screen is not None:
@@ -189,5 +291,8 @@ def run_desk(options: DeskOptions) -> int:
         desk.loop.start()
         return int(desk.app.exec())
     finally:
+        wake.stop()
+        for signum, handler in previous_signals.items():
+            signal.signal(signum, handler)
         sys.excepthook = previous_hook
         desk.controller.shutdown()

@@ -182,7 +182,7 @@ def test_tabs_crlf_trailing_whitespace_braces_on_name_lines() -> None:
         "MOTION\r\nFrames:\t2\r\nFrame Time:\t0.0417083750417  \r\n"
         "1\t2\t3\t45 \r\n4 5 6 90\t\r\n\r\n"
     )
-    bvh = parse_bvh(text)
+    bvh = parse_bvh("\ufeff" + text)
     assert bvh.names == ("my root", "mixamorig:Left Arm")
     assert bvh.joints[0].channels == ("Xposition", "Yposition", "Zposition")
     assert bvh.joints[1].rotation_order == "Z"

@@ -402,3 +402,134 @@ def test_errors() -> None:
         bvh_to_clip(bvh, humanoid={"hips": "Nope"})
     with pytest.raises(ClipError, match="no frames"):
         bvh_to_clip(parse_bvh(CHAIN % (0, "")))
+
+
+def test_bvh_clip_on_the_vrm_test_skeleton_keeps_world_orientations() -> None:
+    """A CMU walk on basic_armature_vrm1.vrm (53 bones, its own bone axes and rest pose)."""
+    from woz_app.character.gltf import load_model
+
+    path = TESTDATA / "vrm" / "vrm1" / "basic_armature_vrm1.vrm"
+    if not path.exists():
+        pytest.skip(f"test data {path} not present")
+    from woz_app.character.fitting import fit_clip_to_bones
+
+    skel = load_model(path).skeleton
+    bvh = _bvh("cmu_12_01_walk.bvh")
+    raw = bvh_to_clip(bvh)
+    assert "upperChest" in raw.rotations and "upperChest" not in skel.humanoid
+    clip = fit_clip_to_bones(raw, skel.humanoid)
+    assert "upperChest" not in clip.rotations
+    humanoid = bvh_frame(bvh).humanoid
+    common = [b for b in clip.rotations if b in skel.humanoid]
+    assert len(common) >= 20
+    g_rest = Rotation.from_quat(skel.rest_global_rotation)
+    for frame in (0, 260, 523):
+        rots, _ = _fk(bvh, frame)
+        pose = _clip_pose(clip, frame)
+        mats = skel.pose_globals(pose)
+        root = Rotation.from_quat(pose.root_rotation)
+        for bone in common:
+            node = skel.humanoid[bone]
+            world = root * Rotation.from_matrix(mats[node, :3, :3]) * g_rest[node].inv()
+            # upperChest (absent on this VRM) is folded into neck and the shoulders
+            expected = rots[bvh.index(humanoid[bone])]
+            assert _same_rotation(world, expected, 1e-6), (frame, bone)
+
+
+def test_fit_clip_to_bones_composes_missing_bones_into_children() -> None:
+    from woz_app.character.fitting import fit_clip_to_bones
+    from woz_app.motion.clip import Track
+
+    a, b = Rotation.from_euler("x", 30, degrees=True), Rotation.from_euler("y", 40, degrees=True)
+    c = Rotation.from_euler("z", 10, degrees=True)
+    clip = ClipData(
+        "c",
+        {
+            "chest": Track([0, 1], [a.as_quat(), a.as_quat()]),
+            "upperChest": Track([0, 1], [b.as_quat(), b.as_quat()]),
+            "neck": Track([0, 0.5, 1], [c.as_quat()] * 3),
+            "leftThumbDistal": Track([0], [a.as_quat()]),
+        },
+    )
+    bones = {"hips", "spine", "chest", "neck", "head", "leftShoulder"}
+    fitted = fit_clip_to_bones(clip, bones)
+    assert set(fitted.rotations) == {"chest", "neck", "leftShoulder"}
+    assert _same_rotation(Rotation.from_quat(fitted.rotations["neck"].values[1]), b * c)
+    np.testing.assert_array_equal(fitted.rotations["neck"].times, [0, 0.5, 1])
+    assert _same_rotation(Rotation.from_quat(fitted.rotations["leftShoulder"].values[0]), b)
+    assert fit_clip_to_bones(clip, [*bones, "upperChest", "leftThumbDistal"]) is clip
+
+
+@pytest.mark.parametrize("name", ["bvh_test2.bvh", "cmu_12_01_walk.bvh", "test_freebvh.bvh"])
+def test_fitted_clip_reproduces_absolute_bone_directions_on_a_t_pose_vrm(name: str) -> None:
+    """Biovision's arms-down and CMU's splayed-legs zero poses still land right on a T-pose."""
+    from woz_app.character.clip_files import load_clip
+    from woz_app.character.gltf import load_model
+
+    path = TESTDATA / "vrm" / "vrm1" / "basic_armature_vrm1.vrm"
+    if not path.exists():
+        pytest.skip(f"test data {path} not present")
+    skel = load_model(path).skeleton
+    bvh = _bvh(name)
+    humanoid = bvh_frame(bvh).humanoid
+    clip = load_clip(TESTDATA / "bvh" / name, target=skel)
+    pairs = [
+        (f"{s}{a}", f"{s}{b}")
+        for s in ("left", "right")
+        for a, b in (("UpperArm", "LowerArm"), ("LowerArm", "Hand"), ("UpperLeg", "LowerLeg"),
+                     ("LowerLeg", "Foot"))
+    ]  # fmt: skip
+    for frame in (0, bvh.n_frames // 2, bvh.n_frames - 1):
+        _, pos = _fk(bvh, frame)
+        pose = _clip_pose(clip, frame)
+        mats = skel.pose_globals(pose)
+        root = Rotation.from_quat(pose.root_rotation)
+        for a, b in pairs:
+            ja, jb = bvh.index(humanoid[a]), bvh.index(humanoid[b])
+            assert bvh.parents[jb] == ja
+            d_bvh = pos[jb] - pos[ja]
+            na, nb = skel.humanoid[a], skel.humanoid[b]
+            d_vrm = root.apply(mats[nb, :3, 3] - mats[na, :3, 3])
+            np.testing.assert_allclose(
+                d_vrm / np.linalg.norm(d_vrm), d_bvh / np.linalg.norm(d_bvh), atol=1e-6,
+                err_msg=f"{name} frame {frame} {a}",
+            )  # fmt: skip
+
+
+def test_align_rest_is_the_identity_for_equal_rest_poses() -> None:
+    from woz_app.character.fitting import align_rest
+
+    bvh = _bvh("cmu_12_01_walk.bvh")
+    clip = bvh_to_clip(bvh)
+    from woz_app.character.bvh_clip import bvh_rest_positions
+
+    rest = bvh_rest_positions(bvh, bvh_frame(bvh))
+    same = align_rest(clip, rest, rest)
+    assert set(same.rotations) == set(clip.rotations)
+    for bone, track in clip.rotations.items():
+        np.testing.assert_allclose(same.rotations[bone].values, track.values, atol=1e-12)
+
+
+def test_fit_clip_scales_root_translation_by_leg_length() -> None:
+    from woz_app.character.bvh_clip import bvh_rest_positions
+    from woz_app.character.fitting import fit_clip, leg_length, skeleton_rest_positions
+    from woz_app.character.gltf import load_model
+
+    path = TESTDATA / "vrm" / "vrm1" / "basic_armature_vrm1.vrm"
+    if not path.exists():
+        pytest.skip(f"test data {path} not present")
+    skel = load_model(path).skeleton
+    bvh = _bvh("cmu_12_01_walk.bvh")
+    clip = bvh_to_clip(bvh)
+    src = bvh_rest_positions(bvh, bvh_frame(bvh))
+    tgt = skeleton_rest_positions(skel)
+    fitted = fit_clip(clip, skel, src)
+    assert clip.root_position is not None and fitted.root_position is not None
+    src_h = src["hips"][1] - (src["leftFoot"][1] + src["rightFoot"][1]) / 2
+    tgt_h = tgt["hips"][1] - (tgt["leftFoot"][1] + tgt["rightFoot"][1]) / 2
+    assert leg_length(src) == pytest.approx(src_h)
+    np.testing.assert_allclose(
+        fitted.root_position.values, clip.root_position.values * (tgt_h / src_h)
+    )
+    unscaled = fit_clip(clip, skel, src, scale_root=False)
+    assert unscaled.root_position is clip.root_position

@@ -134,3 +134,29 @@ def test_a_failing_writer_is_reported_once_and_the_session_stays_up(make_desk, t
     assert desk.state is DeskState.RUNNING
     desk.stop_session()
     assert desk.state is DeskState.IDLE
+
+
+def test_desk_settings_are_logged_only_during_a_session(make_desk):
+    desk, clock = make_desk()
+    assert desk.note_setting("participant_window", "open") is None
+    desk.start_session(SessionForm(participant="P1"))
+    clock.advance(0.5)
+    event = desk.note_setting("participant_window", "open on screen 2")
+    assert event is not None and event.t == 0.5 and event.fields["name"] == "participant_window"
+    folder = desk.stop_session()
+    assert [e.type for e in load_session(folder).events].count("parameter") == 1
+
+
+def test_frames_log_character_state_at_10_hz_during_a_session(make_desk):
+    from woz_app.motion import Pose
+
+    desk, clock = make_desk()
+    desk.on_frame(Pose.neutral())  # no session: nothing to log
+    desk.start_session(SessionForm(participant="P1"))
+    for _ in range(90):
+        desk.on_frame(Pose.neutral())
+        clock.advance(1 / 90)
+    folder = desk.stop_session()
+    states = load_session(folder).log.of_type("character_state")
+    assert len(states) == 10
+    assert states[0].fields["gaze"] == [0.0, 0.0, 1.0]

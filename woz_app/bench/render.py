@@ -8,9 +8,13 @@ expression/morph pulsing):
 * ``frame_ms_p50/p99``: a whole frame: update + offscreen render + read-back (EGL);
 * ``vertices``: vertex count.
 
-Also, without GL, ``deform_ms_p99`` of synthetic 15k- and 50k-vertex versions of the character
-(its meshes replicated until the count is reached; same skeleton and targets):
-``deform_15k_ms_p99`` and ``deform_50k_ms_p99``.  The last line of output is one JSON object.
+Also, without GL, the deformation of about-15k- and 50k-vertex versions of the character
+(meshes replicated, or primitives dropped, until the count is reached; same skeleton and
+targets): ``deform_15k_ms_p50/p99`` and ``deform_15k_vertices`` (the exact count), the same for
+``50k``; when the character has no skin, also for the Khronos RiggedFigure test model
+(``deform_skinned_15k_…``).  Percentiles include whatever else the machine is doing.  Default
+character: the bundled one, else the VRM 0.x test model ``custom_normal.vrm``.  The last line
+of output is one JSON object.
 """
 
 from __future__ import annotations
@@ -43,10 +47,27 @@ def _testdata_default() -> Path | None:
 
 
 def scaled_character(character: Any, vertices: int) -> Any:
-    """Return a copy of ``character`` whose meshes are replicated to at least ``vertices``."""
+    """Return a copy of ``character`` with about ``vertices`` vertices.
+
+    Larger: the meshes are replicated (slightly offset) until the count is reached.  Smaller:
+    whole primitives are kept, in order, until the count is reached.  Expressions are dropped
+    (their binds refer to the original meshes); morph targets stay and are driven by name.
+    """
     n = max(character.n_vertices, 1)
-    copies = max(1, -(-vertices // n))
     meshes = []
+    if n >= vertices:
+        total = 0
+        for mesh in character.meshes:
+            keep = []
+            for p in mesh.primitives:
+                if total >= vertices:
+                    break
+                keep.append(p)
+                total += p.n_vertices
+            if keep:
+                meshes.append(replace(mesh, primitives=tuple(keep)))
+        return replace(character, meshes=tuple(meshes), expressions={})
+    copies = -(-vertices // n)
     for k in range(copies):
         for mesh in character.meshes:
             prims = tuple(
@@ -78,17 +99,28 @@ def _poses(character: Any, frames: int) -> list[Any]:
     return poses
 
 
-def _deform_p99(character: Any, frames: int) -> float:
+def _deform_times(character: Any, frames: int) -> tuple[float, float]:
+    """Return ``(p50, p99)`` milliseconds of :meth:`Deformer.deform_pose` over moving poses."""
     from woz_app.character.deform import Deformer
 
     d = Deformer(character)
     poses = _poses(character, frames)
+    d.deform_pose(poses[0])  # warm caches
     times = []
     for pose in poses:
         t0 = time.perf_counter()
         d.deform_pose(pose)
         times.append((time.perf_counter() - t0) * 1e3)
-    return float(np.percentile(times, 99))
+    return float(np.percentile(times, 50)), float(np.percentile(times, 99))
+
+
+def _scaled(out: dict[str, Any], prefix: str, character: Any, frames: int) -> None:
+    for label, count in (("15k", 15_000), ("50k", 50_000)):
+        scaled = scaled_character(character, count)
+        p50, p99 = _deform_times(scaled, frames)
+        out[f"{prefix}_{label}_vertices"] = int(scaled.n_vertices)
+        out[f"{prefix}_{label}_ms_p50"] = p50
+        out[f"{prefix}_{label}_ms_p99"] = p99
 
 
 def measure(path: Path | None, frames: int, size: tuple[int, int], gl: bool) -> dict[str, Any]:
@@ -128,11 +160,15 @@ def measure(path: Path | None, frames: int, size: tuple[int, int], gl: bool) -> 
             out[f"{key}_ms_p50"] = float(np.percentile(vals, 50))
             out[f"{key}_ms_p99"] = float(np.percentile(vals, 99))
     else:
-        out["deform_ms_p99"] = _deform_p99(character, frames)
+        out["deform_ms_p50"], out["deform_ms_p99"] = _deform_times(character, frames)
         out["upload_ms_p99"] = None
         out["frame_ms_p50"] = None
-    for label, count in (("15k", 15_000), ("50k", 50_000)):
-        out[f"deform_{label}_ms_p99"] = _deform_p99(scaled_character(character, count), frames)
+    _scaled(out, "deform", character, frames)
+    rigged = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata" / "gltf"
+    if not character.skins and (rigged / "RiggedFigure.glb").is_file():
+        # the character is rigid: also measure a skinned one (4 influences, 19 joints)
+        skinned = load_character(rigged / "RiggedFigure.glb")
+        _scaled(out, "deform_skinned", skinned, frames)
     return out
 
 

@@ -38,7 +38,7 @@ from woz_app.character.skeleton import Skeleton
 from woz_app.motion.clip import ClipData, Interpolation, Track
 from woz_app.motion.errors import ClipError
 
-__all__ = ["BvhFrame", "bvh_frame", "bvh_skeleton", "bvh_to_clip"]
+__all__ = ["BvhFrame", "bvh_frame", "bvh_rest_positions", "bvh_skeleton", "bvh_to_clip"]
 
 _HIP_HEIGHT_M = 0.95
 _UPPER_BODY_M = 0.75
@@ -201,7 +201,7 @@ def bvh_to_clip(
         )
     stem = bvh.source.replace("\\", "/").rsplit("/", 1)[-1].split(".")[0]
     return ClipData(
-        name=name or stem or "bvh",
+        name=name or (stem if stem and not stem.startswith("<") else "bvh"),
         rotations={n: Track(times, q, interpolation) for n, q in deltas.items()},
         root_position=root_position,
         root_rotation=root_rotation,
@@ -258,3 +258,9 @@ def bvh_skeleton(
         offsets,
         humanoid={bone: bvh.index(joint) for bone, joint in frame.humanoid.items()},
     )
+
+
+def bvh_rest_positions(bvh: BvhFile, frame: BvhFrame) -> dict[str, FloatArray]:
+    """Return bone → zero-pose rest position (scene axes, metres) of the mapped joints."""
+    rest = quat_rotate(frame.rotation, bvh.rest_positions()) * frame.scale
+    return {bone: rest[bvh.index(joint)] for bone, joint in frame.humanoid.items()}

@@ -57,6 +57,7 @@ SUPPORTED_EXTENSIONS: frozenset[str] = frozenset(
         "KHR_materials_unlit",
         "KHR_texture_transform",
         "KHR_materials_emissive_strength",
+        "KHR_mesh_quantization",
     }
 )
 """Extensions a file may list in ``extensionsRequired`` and still load.
@@ -65,7 +66,8 @@ The glTF rule is followed strictly: a file that *requires* an extension this loa
 implement is refused (e.g. ``VRMC_springBone``, ``VRMC_node_constraint``,
 ``VRMC_materials_mtoon``, Draco, meshopt).  Such extensions are fine in ``extensionsUsed``
 (they are then ignored: no spring bones, constraints or MToon shading).  Texture transforms are
-accepted but not applied."""
+accepted but not applied.  ``KHR_mesh_quantization`` needs nothing extra: integer and
+normalised-integer vertex attributes and morph deltas are read like any accessor."""
 
 
 class GltfDocument:

@@ -6,7 +6,10 @@ and precomputes
 * a sparse ``(n_vertices, n_slots)`` weight matrix: one slot per (skin, joint) and one per
   rigid (unskinned) mesh node, so a frame's blended matrices are one sparse × dense product;
 * per morph target, the vertices it moves and their position/normal deltas (rows that are
-  zero everywhere are dropped), so only active targets cost anything.
+  zero everywhere are dropped), so only active targets cost anything; with more than two
+  active targets all deltas go through one sparse ``(6·n_vertices, n_targets)`` product
+  instead (cheaper than many scattered adds; zero-weight columns cost one multiply
+  per stored delta).
 
 A frame is: base + Σ wₖ·Δₖ (active targets only) → blended ``3×4`` per vertex → positions and
 normals (normals with the same matrices, renormalised; exact for rotations and uniform scale).
@@ -54,11 +57,35 @@ def smooth_normals(positions: Float32Array, triangles: npt.NDArray[np.uint32]) -
     return normals.astype(np.float32)
 
 
+_BLOCK = 4096
+"""Vertices per block of the blended-matrix transpose."""
+
+_LOOP_TARGETS = 2
+"""Up to this many active targets are added one by one; more go through one sparse product."""
+
+
 @dataclass(frozen=True, eq=False)
 class _Target:
-    rows: IntArray
+    """Deltas of one target as ``(3, k)`` SoA over ``rows`` (a slice when dense enough)."""
+
+    rows: IntArray | slice
     dpos: Float32Array
     dnrm: Float32Array | None
+
+
+def _compact(rows: IntArray, dpos: Float32Array, dnrm: Float32Array | None) -> _Target:
+    """Use a slice over the span of ``rows`` when at least half of it moves (faster adds)."""
+    if rows.size and (rows[-1] - rows[0] + 1) <= 2 * rows.size:
+        lo, hi = int(rows[0]), int(rows[-1]) + 1
+        local = rows - lo
+        p = np.zeros((3, hi - lo), np.float32)
+        p[:, local] = dpos
+        n = None
+        if dnrm is not None:
+            n = np.zeros((3, hi - lo), np.float32)
+            n[:, local] = dnrm
+        return _Target(slice(lo, hi), p, n)
+    return _Target(rows, dpos, dnrm)
 
 
 class Deformer:
@@ -167,19 +194,59 @@ class Deformer:
         self._targets: dict[int, _Target] = {}
         for tid, parts in per_target.items():
             dn = [p[2] for p in parts]
-            self._targets[tid] = _Target(
+            self._targets[tid] = _compact(
                 np.concatenate([p[0] for p in parts]),
-                np.concatenate([p[1] for p in parts]).astype(np.float32),
+                np.ascontiguousarray(np.concatenate([p[1] for p in parts]).T, dtype=np.float32),
                 None
                 if any(d is None for d in dn)
-                else np.concatenate([d for d in dn if d is not None]).astype(np.float32),
+                else np.ascontiguousarray(
+                    np.concatenate([d for d in dn if d is not None]).T, dtype=np.float32
+                ),
             )
+        self._morph = self._morph_matrix()
         self._by_name: dict[str, list[int]] = {}
         for (mi, ti), tid in self.target_ids.items():
             self._by_name.setdefault(character.meshes[mi].target_names[ti], []).append(tid)
         self._layout_cache: dict[ChannelLayout, list[tuple[int, str]]] = {}
-        self._pos = np.empty((self.n_vertices, 3), np.float32)
-        self._nrm = np.empty((self.n_vertices, 3), np.float32)
+        # (axis, position|normal, vertex): each axis row of both attributes is contiguous
+        self._soa = np.ascontiguousarray(
+            np.stack([self.base_positions.T, self.base_normals.T], axis=1), dtype=np.float32
+        )
+        self._out = np.empty((3, 2, self.n_vertices), np.float32)
+        self._tmp2 = np.empty((2, self.n_vertices), np.float32)
+        self._tmp = np.empty(self.n_vertices, np.float32)
+        self._blended = np.empty((12, self.n_vertices), np.float32)
+
+    def _morph_matrix(self) -> sp.csr_matrix:
+        """Return the sparse ``(6 n, n_targets)`` delta matrix laid out like ``_soa``.
+
+        Row ``axis · 2n + attribute · n + vertex`` (attribute 0 = position, 1 = normal).
+        """
+        n, t_count = self.n_vertices, max(self.n_targets, 1)
+        rows: list[IntArray] = []
+        cols: list[IntArray] = []
+        vals: list[Float32Array] = []
+        for tid, t in self._targets.items():
+            r = np.arange(t.rows.start, t.rows.stop) if isinstance(t.rows, slice) else t.rows
+            for attr, d in ((0, t.dpos), (1, t.dnrm)):
+                if d is None:
+                    continue
+                for axis in range(3):
+                    nz = np.flatnonzero(d[axis])
+                    rows.append(axis * 2 * n + attr * n + r[nz])
+                    cols.append(np.full(nz.size, tid, dtype=np.intp))
+                    vals.append(d[axis][nz])
+        return sp.csr_matrix(
+            (
+                np.concatenate(vals) if vals else np.zeros(0, np.float32),
+                (
+                    np.concatenate(rows) if rows else np.zeros(0, np.intp),
+                    np.concatenate(cols) if cols else np.zeros(0, np.intp),
+                ),
+            ),
+            shape=(6 * n, t_count),
+            dtype=np.float32,
+        )
 
     # ------------------------------------------------------------------ morph weights
     @property
@@ -274,36 +341,49 @@ class Deformer:
         target_weights
             ``(n_targets,)`` morph weights (default: the meshes' default weights).
 
-        The returned arrays are reused by the next call; copy them to keep them.
+        The returned arrays are ``(n, 3)`` views of internal structure-of-arrays buffers,
+        reused by the next call; copy them to keep them.
         """
-        base_p, base_n = self.base_positions, self.base_normals
         weights = self.default_weights if target_weights is None else target_weights
         active = [(tid, float(weights[tid])) for tid in self._targets if weights[tid] != 0.0]
-        if active:
-            src_p = base_p.copy()
-            src_n = base_n.copy()
+        n = self.n_vertices
+        if len(active) > _LOOP_TARGETS:
+            # many active targets: one sparse mat-vec for every position and normal delta
+            w32 = np.zeros(self._morph.shape[1], np.float32)
+            w32[: weights.size] = weights
+            src = self._soa + (self._morph @ w32).reshape(3, 2, n)
+        elif active:
+            src = self._soa.copy()
             for tid, w in active:
                 t = self._targets[tid]
-                src_p[t.rows] += np.float32(w) * t.dpos
+                src[:, 0, t.rows] += np.float32(w) * t.dpos
                 if t.dnrm is not None:
-                    src_n[t.rows] += np.float32(w) * t.dnrm
+                    src[:, 1, t.rows] += np.float32(w) * t.dnrm
         else:
-            src_p, src_n = base_p, base_n
-        blended = self._weights @ self.joint_matrices(node_globals)
-        pos, nrm = self._pos, self._nrm
-        x, y, z = src_p[:, 0:1], src_p[:, 1:2], src_p[:, 2:3]
-        np.multiply(blended[:, 0:3], x, out=pos)
-        pos += blended[:, 3:6] * y
-        pos += blended[:, 6:9] * z
-        pos += blended[:, 9:12]
-        x, y, z = src_n[:, 0:1], src_n[:, 1:2], src_n[:, 2:3]
-        np.multiply(blended[:, 0:3], x, out=nrm)
-        nrm += blended[:, 3:6] * y
-        nrm += blended[:, 6:9] * z
-        length = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
+            src = self._soa
+        # blended 3x4 per vertex, column-major, transposed to (12, n) so every row is contiguous
+        rows_first = self._weights @ self.joint_matrices(node_globals)
+        blended = self._blended
+        for start in range(0, n, _BLOCK):  # blocked transpose: stays in cache
+            blended[:, start : start + _BLOCK] = rows_first[start : start + _BLOCK].T
+        out, tmp = self._out, self._tmp2
+        for r in range(3):
+            o = out[r]  # (2, n): row r of the positions and of the normals
+            np.multiply(blended[r], src[0], out=o)
+            np.multiply(blended[3 + r], src[1], out=tmp)
+            o += tmp
+            np.multiply(blended[6 + r], src[2], out=tmp)
+            o += tmp
+            out[r, 0] += blended[9 + r]
+        nrm = out[:, 1]
+        length = self._tmp
+        np.multiply(nrm[0], nrm[0], out=length)
+        length += nrm[1] * nrm[1]
+        length += nrm[2] * nrm[2]
+        np.sqrt(length, out=length)
         np.maximum(length, np.float32(1e-12), out=length)
-        nrm /= length[:, None]
-        return pos, nrm
+        nrm /= length
+        return out[:, 0].T, nrm.T
 
     def deform_pose(self, pose: Pose) -> tuple[Float32Array, Float32Array]:
         """Deform for a pose (joints by the convention, morphs/expressions; root not applied)."""

@@ -26,15 +26,13 @@ import numpy as np
 from woz_app.character import vrm
 from woz_app.character.container import GltfDocument
 from woz_app.character.errors import CharacterError
+from woz_app.character.gltf_mesh import read_meshes
 from woz_app.character.humanoid import guess_humanoid
 from woz_app.character.model import (
     Animation,
     AnimationChannel,
     Character,
     Material,
-    MeshNode,
-    MorphTarget,
-    Primitive,
     Skin,
     Texture,
 )
@@ -60,8 +58,26 @@ def load_model(path: Path | str) -> Character:
         The file or a buffer/image it refers to cannot be read.
     """
     doc = GltfDocument(Path(path))
+    try:
+        return _load(doc)
+    except CharacterError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as exc:
+        # JSON of the wrong shape somewhere no check names it: still a clear, non-crash error
+        raise CharacterError(f"{doc.path}: malformed glTF ({type(exc).__name__}: {exc})") from exc
+
+
+def _load(doc: GltfDocument) -> Character:
     ext = doc.extensions
-    fmt = "vrm1" if "VRMC_vrm" in ext else "vrm0" if "VRM" in ext else "gltf"
+    fmt = (
+        "vrm1"
+        if "VRMC_vrm" in ext
+        else "vrm0"
+        if "VRM" in ext
+        else "vrma"
+        if "VRMC_vrm_animation" in ext
+        else "gltf"
+    )
     warnings = doc.warnings
     skeleton_parts = _nodes(doc)
     names, parents, trs = skeleton_parts
@@ -71,6 +87,8 @@ def load_model(path: Path | str) -> Character:
         humanoid = vrm.humanoid_v1(doc, len(names), warnings)
     elif fmt == "vrm0":
         humanoid = vrm.humanoid_v0(doc, len(names), warnings)
+    elif fmt == "vrma":
+        humanoid = vrm.humanoid_vrma(doc, len(names), warnings)
     else:
         humanoid = _guess(names, parents, joint_order)
     skeleton = Skeleton(
@@ -84,7 +102,7 @@ def load_model(path: Path | str) -> Character:
         root_matrix=VRM0_ROOT if fmt == "vrm0" else None,
     )
     materials = _materials(doc, warnings)
-    meshes = _meshes(doc, names, skins, len(materials), warnings)
+    meshes = read_meshes(doc, names, skins, [m.texcoord for m in materials], warnings)
     animations = _animations(doc, len(names), warnings)
     meta, expressions, look_at = vrm.read_vrm(doc, fmt, meshes, warnings)
     name = str(meta.get("name") or meta.get("title") or doc.path.stem)
@@ -162,26 +180,6 @@ def _guess(names: list[str], parents: IntArray, joints: list[int]) -> dict[str, 
     found = guess_humanoid([names[i] for i in order], sub_parents)
     index = {n: i for i, n in enumerate(names)}
     return {bone: index[joint] for bone, joint in found.items()}
-
-
-def _scene_nodes(doc: GltfDocument, n: int, parents: IntArray | None = None) -> set[int]:
-    scenes = doc.items("scenes")
-    idx = doc.json.get("scene", 0)
-    if not scenes:
-        return set(range(n))
-    scene = doc.item("scenes", idx, "'scene'")
-    out: set[int] = set()
-    stack = [int(c) for c in scene.get("nodes", []) or []]
-    nodes = doc.items("nodes")
-    while stack:
-        k = stack.pop()
-        if not 0 <= k < n:
-            raise CharacterError(f"{doc.path}: scene refers to node {k}, but there are {n}")
-        if k in out:
-            continue
-        out.add(k)
-        stack.extend(int(c) for c in nodes[k].get("children", []) or [])
-    return out
 
 
 # ---------------------------------------------------------------------- skins
@@ -285,221 +283,6 @@ def _materials(doc: GltfDocument, warnings: list[str]) -> list[Material]:
             )
         )
     return out
-
-
-# ---------------------------------------------------------------------- meshes
-def _meshes(
-    doc: GltfDocument,
-    names: list[str],
-    skins: list[Skin],
-    n_materials: int,
-    warnings: list[str],
-) -> list[MeshNode]:
-    nodes = doc.items("nodes")
-    in_scene = _scene_nodes(doc, len(nodes))
-    out: list[MeshNode] = []
-    for ni, node in enumerate(nodes):
-        if "mesh" not in node or ni not in in_scene:
-            continue
-        mesh_index = node["mesh"]
-        mesh = doc.item("meshes", mesh_index, f"nodes[{ni}].mesh")
-        skin_index = node.get("skin")
-        if skin_index is not None and not (
-            isinstance(skin_index, int) and 0 <= skin_index < len(skins)
-        ):
-            raise CharacterError(
-                f"{doc.path}: nodes[{ni}].skin refers to skins[{skin_index}], "
-                f"but there are {len(skins)}"
-            )
-        n_joints = len(skins[skin_index].joints) if skin_index is not None else 0
-        prims: list[Primitive] = []
-        n_targets = -1
-        for pi, prim in enumerate(mesh.get("primitives", []) or []):
-            where = f"meshes[{mesh_index}].primitives[{pi}]"
-            p = _primitive(doc, prim, where, n_joints, n_materials, warnings)
-            if p is None:
-                continue
-            if n_targets >= 0 and len(p.targets) != n_targets:
-                warnings.append(
-                    f"{where}: {len(p.targets)} targets, other primitives have "
-                    f"{n_targets}; extra targets ignored"
-                )
-            n_targets = max(n_targets, len(p.targets))
-            prims.append(p)
-        n_targets = max(n_targets, 0)
-        skinned = skin_index is not None and all(p.joints is not None for p in prims)
-        if skin_index is not None and not skinned:
-            warnings.append(f"nodes[{ni}]: skin without JOINTS_0/WEIGHTS_0; drawn rigidly")
-        target_names = _target_names(mesh, n_targets)
-        weights = np.zeros(n_targets)
-        default = node.get("weights", mesh.get("weights"))
-        if isinstance(default, list):
-            vals = np.asarray(default[:n_targets], dtype=np.float64)
-            weights[: vals.size] = vals
-        out.append(
-            MeshNode(
-                name=str(mesh.get("name") or names[ni]),
-                node=ni,
-                mesh=int(mesh_index),
-                skin=skin_index if skinned else None,
-                primitives=tuple(prims),
-                target_names=target_names,
-                default_weights=weights,
-            )
-        )
-    return out
-
-
-def _target_names(mesh: dict[str, Any], n_targets: int) -> tuple[str, ...]:
-    candidates: list[Any] = [(mesh.get("extras") or {}).get("targetNames")]
-    for prim in mesh.get("primitives", []) or []:
-        candidates.append((prim.get("extras") or {}).get("targetNames"))
-    for names in candidates:
-        if isinstance(names, list) and len(names) >= n_targets and n_targets:
-            picked = [str(x) for x in names[:n_targets]]
-            # unique, keeping duplicates apart
-            seen: dict[str, int] = {}
-            out = []
-            for k, nm in enumerate(picked):
-                out.append(nm if nm not in seen else f"{nm}_{k}")
-                seen[nm] = k
-            return tuple(out)
-    return tuple(f"morph_{k}" for k in range(n_targets))
-
-
-def _triangles(mode: int, idx: np.ndarray[Any, Any]) -> np.ndarray[Any, Any] | None:
-    if mode == 4:
-        m = idx.size // 3
-        return idx[: m * 3].reshape(m, 3)
-    if mode == 5:  # strip
-        if idx.size < 3:
-            return np.zeros((0, 3), dtype=idx.dtype)
-        k = np.arange(idx.size - 2)
-        tri = np.stack([idx[k], idx[k + 1], idx[k + 2]], axis=1)
-        odd = k % 2 == 1
-        tri[odd] = tri[odd][:, [1, 0, 2]]
-        return tri
-    if mode == 6:  # fan
-        if idx.size < 3:
-            return np.zeros((0, 3), dtype=idx.dtype)
-        k = np.arange(1, idx.size - 1)
-        return np.stack([np.full(k.size, idx[0]), idx[k], idx[k + 1]], axis=1)
-    return None
-
-
-def _primitive(
-    doc: GltfDocument,
-    prim: dict[str, Any],
-    where: str,
-    n_joints: int,
-    n_materials: int,
-    warnings: list[str],
-) -> Primitive | None:
-    if "extensions" in prim and "KHR_draco_mesh_compression" in (prim["extensions"] or {}):
-        raise CharacterError(f"{doc.path}: {where} uses Draco compression (not supported)")
-    attrs = prim.get("attributes") or {}
-    if "POSITION" not in attrs:
-        warnings.append(f"{where} has no POSITION; skipped")
-        return None
-    pos = doc.accessor(attrs["POSITION"], f"{where}.POSITION").astype(np.float32)
-    n = pos.shape[0]
-
-    def attr(name: str, width: int) -> np.ndarray[Any, Any] | None:
-        if name not in attrs:
-            return None
-        a = doc.accessor(attrs[name], f"{where}.{name}")
-        if a.shape[0] != n:
-            raise CharacterError(
-                f"{doc.path}: {where}.{name} has {a.shape[0]} items, POSITION has {n}"
-            )
-        return a[:, :width]
-
-    normals = attr("NORMAL", 3)
-    if normals is not None:
-        normals = normals.astype(np.float32)
-        ln = np.linalg.norm(normals, axis=1, keepdims=True)
-        normals = (normals / np.where(ln > 1e-12, ln, 1.0)).astype(np.float32)
-    mat = prim.get("material")
-    if mat is not None and not (isinstance(mat, int) and 0 <= mat < n_materials):
-        warnings.append(f"{where}.material {mat} out of range; default material used")
-        mat = None
-    uvs = attr("TEXCOORD_0", 2)
-    colors = attr("COLOR_0", 4)
-    if colors is not None:
-        if colors.dtype.kind != "f":
-            colors = colors.astype(np.float32)
-        if colors.shape[1] == 3:
-            colors = np.concatenate([colors, np.ones((n, 1), np.float32)], axis=1)
-    joints = weights = None
-    sets = 0
-    while f"JOINTS_{sets}" in attrs and f"WEIGHTS_{sets}" in attrs:
-        sets += 1
-    if sets and n_joints:
-        joints = np.concatenate(
-            [attr(f"JOINTS_{k}", 4) for k in range(sets)],
-            axis=1,
-        ).astype(np.intp)
-        weights = np.concatenate(
-            [attr(f"WEIGHTS_{k}", 4) for k in range(sets)],
-            axis=1,
-        ).astype(np.float32)
-        bad = (joints >= n_joints) | (joints < 0)
-        if np.any(bad & (weights > 0)):
-            warnings.append(
-                f"{where}: JOINTS refer past the skin's {n_joints} joints; "
-                "those influences are dropped"
-            )
-        weights[bad] = 0.0
-        joints[bad] = 0
-        weights = np.maximum(weights, 0.0)
-        total = weights.sum(axis=1, keepdims=True)
-        empty = total[:, 0] <= 1e-8
-        if np.any(empty):
-            warnings.append(
-                f"{where}: {int(empty.sum())} vertices have no skin weight; "
-                "bound to the skin's first joint"
-            )
-            weights[empty, 0] = 1.0
-            total[empty] = 1.0
-        weights = (weights / total).astype(np.float32)
-    mode = int(prim.get("mode", 4))
-    if "indices" in prim:
-        idx = doc.accessor(prim["indices"], f"{where}.indices").reshape(-1).astype(np.int64)
-        if idx.size and (idx.max() >= n or idx.min() < 0):
-            raise CharacterError(f"{doc.path}: {where}.indices refer past its {n} vertices")
-    else:
-        idx = np.arange(n, dtype=np.int64)
-    tris = _triangles(mode, idx)
-    if tris is None:
-        warnings.append(f"{where}: mode {mode} (points/lines) is not drawn")
-        tris = np.zeros((0, 3), dtype=np.int64)
-    targets: list[MorphTarget] = []
-    for ti, target in enumerate(prim.get("targets", []) or []):
-        tw = f"{where}.targets[{ti}]"
-        dp = doc.accessor(target["POSITION"], tw + ".POSITION") if "POSITION" in target else None
-        dn = doc.accessor(target["NORMAL"], tw + ".NORMAL") if "NORMAL" in target else None
-        for arr, what in ((dp, "POSITION"), (dn, "NORMAL")):
-            if arr is not None and arr.shape != (n, 3):
-                raise CharacterError(
-                    f"{doc.path}: {tw}.{what} has shape {arr.shape}, expected ({n}, 3)"
-                )
-        targets.append(
-            MorphTarget(
-                positions=np.zeros((n, 3), np.float32) if dp is None else dp.astype(np.float32),
-                normals=None if dn is None else dn.astype(np.float32),
-            )
-        )
-    return Primitive(
-        positions=np.ascontiguousarray(pos, dtype=np.float32),
-        normals=normals,
-        uvs=None if uvs is None else uvs.astype(np.float32),
-        colors=None if colors is None else colors.astype(np.float32),
-        joints=joints,
-        weights=weights,
-        indices=np.ascontiguousarray(tris, dtype=np.uint32),
-        material=mat,
-        targets=tuple(targets),
-    )
 
 
 # ---------------------------------------------------------------------- animations

@@ -75,7 +75,8 @@ class Primitive:
     normals
         ``(n, 3)`` float32 unit normals, or ``None`` (the renderer computes smooth ones).
     uvs
-        ``(n, 2)`` float32 ``TEXCOORD_<material texcoord>`` (default set 0), or ``None``.
+        ``(n, 2)`` float32 texture coordinates of the set the material's base colour texture
+        uses (``TEXCOORD_0`` without a texture), or ``None``.
     colors
         ``(n, 4)`` float32 ``COLOR_0`` (RGB padded with alpha 1), or ``None``.
     joints
@@ -305,7 +306,8 @@ class Character:
     path
         The model file.
     format
-        ``"gltf"``, ``"vrm1"`` or ``"vrm0"``.
+        ``"gltf"``, ``"vrm1"``, ``"vrm0"`` or ``"vrma"`` (a VRM animation file: humanoid map
+        from ``VRMC_vrm_animation``, no meshes).
     skeleton
         Every scene node, the skin joints and the humanoid map.
     skins, meshes, materials

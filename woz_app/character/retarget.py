@@ -14,7 +14,8 @@ their mapped descendants, so world orientations of mapped bones are reproduced e
 skeleton that has the same mapped bones, whatever its local bone axes.
 
 The hips' world delta is split into a **heading** (rotation about +Y, to ``root_rotation``) and
-the remainder (``q_hips = heading⁻¹ · D_hips``).
+the remainder (``q_hips = heading⁻¹ · D_hips``).  Fitting a clip to a particular target (missing
+bones, a different rest pose) is :mod:`woz_app.character.fitting`.
 """
 
 from __future__ import annotations

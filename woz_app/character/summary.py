@@ -7,12 +7,16 @@ The summary is ``{"joints", "humanoid", "morphs", "clips", "vertices", "bounds"}
   lists (a VRM without a skin), in humanoid bone order;
 * ``humanoid``: VRM bone → joint (node) name;
 * ``morphs``: expression names (VRM; presets first) followed by morph target names;
-* ``clips``: the file's own animations, name → duration in seconds;
+* ``clips``: the file's own animations, name → duration in seconds, then the clips a
+  ``character.toml`` lists (loaded through :mod:`woz_app.character.clip_files`; a name the
+  file also uses is replaced by the listed clip);
 * ``vertices``: total vertex count over every drawn primitive;
 * ``bounds``: ``[[min xyz], [max xyz]]`` of the skinned and morphed vertices in the file's own
-  scene space (no VRM 0.x turn, no unit change), at ``clip``/``time`` if given (the file's
-  animation played on its own nodes) else at rest (default morph weights); ``None`` for no
-  vertices.
+  scene space (no VRM 0.x turn, no unit change), at ``clip``/``time`` if given, else at rest
+  (default morph weights); ``None`` for no vertices.  A file animation is played on the file's
+  own nodes (glTF samplers, no retargeting); a ``character.toml`` clip goes through the Pose
+  path (``Keyframes`` → rest-relative rotations → skinning) and its root channels place the
+  character (``T(root_position) · R(root_rotation)``) before the file-space transform.
 """
 
 from __future__ import annotations
@@ -25,9 +29,9 @@ from woz_app.character.animation import animated_state
 from woz_app.character.deform import Deformer
 from woz_app.character.errors import CharacterError
 from woz_app.character.model import Character
-from woz_app.character.quat import FloatArray
+from woz_app.character.quat import FloatArray, quat_to_matrix3
 
-__all__ = ["deformed_vertices", "summarise"]
+__all__ = ["clip_durations", "deformed_vertices", "joint_list", "summarise"]
 
 
 def deformed_vertices(
@@ -45,6 +49,17 @@ def deformed_vertices(
     """
     d = deformer or Deformer(character)
     skel = character.skeleton
+    listed = character.settings.get("clips", {})
+    if clip is not None and clip in listed:
+        from woz_app.motion.keyframes import Keyframes
+
+        pose = Keyframes(_listed_clip(character, clip)).sample(time)
+        pos, _ = d.deform_pose(pose)
+        world = np.eye(4)
+        world[:3, :3] = quat_to_matrix3(np.asarray(pose.root_rotation, dtype=np.float64))
+        world[:3, 3] = pose.root_position
+        m = character.file_from_character @ world
+        return np.asarray(pos.astype(np.float64) @ m[:3, :3].T + m[:3, 3], dtype=np.float64)
     if clip is None:
         globals_ = skel.global_matrices(skel.rest)
         weights = d.default_weights
@@ -52,7 +67,7 @@ def deformed_vertices(
         try:
             local, mesh_weights = animated_state(character, clip, time)
         except KeyError:
-            names = ", ".join(character.clips) or "none"
+            names = ", ".join(dict.fromkeys((*character.clips, *listed))) or "none"
             raise CharacterError(f"no clip named {clip!r} (clips: {names})") from None
         globals_ = skel.global_matrices(local)
         weights = d.default_weights.copy()
@@ -63,6 +78,25 @@ def deformed_vertices(
     back = character.file_from_character
     p64 = pos.astype(np.float64)
     return np.asarray(p64 @ back[:3, :3].T + back[:3, 3], dtype=np.float64)
+
+
+def _listed_clip(character: Character, name: str) -> Any:
+    from woz_app.character.clip_files import load_clip
+    from woz_app.errors import WozError
+
+    src = character.settings["clips"][name]
+    try:
+        return load_clip(src, target=character.skeleton)
+    except (WozError, OSError) as exc:
+        raise CharacterError(f"clip {name!r} ({src}): {exc}") from exc
+
+
+def clip_durations(character: Character) -> dict[str, float]:
+    """Return clip name → duration (s): the file's animations, then ``character.toml`` clips."""
+    out = {k: float(v) for k, v in character.clips.items()}
+    for name in character.settings.get("clips", {}):
+        out[name] = float(_listed_clip(character, name).duration)
+    return out
 
 
 def joint_list(character: Character) -> list[str]:
@@ -89,7 +123,7 @@ def summarise(character: Character, clip: str | None = None, time: float = 0.0) 
         "joints": joint_list(character),
         "humanoid": character.humanoid,
         "morphs": list(character.morph_names),
-        "clips": {k: float(v) for k, v in character.clips.items()},
+        "clips": clip_durations(character),
         "vertices": int(character.n_vertices),
         "bounds": bounds,
     }

@@ -28,7 +28,7 @@ from woz_app.character.model import (
 )
 from woz_app.motion.names import EXPRESSION_PRESETS, HUMANOID_BONES, REQUIRED_HUMANOID_BONES
 
-__all__ = ["VRM0_PRESETS", "humanoid_v0", "humanoid_v1", "read_vrm"]
+__all__ = ["VRM0_PRESETS", "humanoid_v0", "humanoid_v1", "humanoid_vrma", "read_vrm"]
 
 VRM0_PRESETS: dict[str, str] = {
     "neutral": "neutral",
@@ -99,6 +99,31 @@ def humanoid_v1(doc: GltfDocument, n_nodes: int, warnings: list[str]) -> dict[st
         else:
             bad[bone] = node
     return _check_bones(doc, found, bad, n_nodes, warnings)
+
+
+def humanoid_vrma(doc: GltfDocument, n_nodes: int, warnings: list[str]) -> dict[str, int]:
+    """Return bone → node for a ``.vrma`` (``VRMC_vrm_animation.humanoid.humanBones``).
+
+    An animation needs no complete humanoid: invalid or unknown entries are warnings.
+    """
+    ext = doc.extensions.get("VRMC_vrm_animation") or {}
+    bones = (ext.get("humanoid") or {}).get("humanBones") or {}
+    found: dict[str, int] = {}
+    if not isinstance(bones, dict):
+        warnings.append("VRMC_vrm_animation.humanoid.humanBones is not an object; ignored")
+        return found
+    for bone, spec in bones.items():
+        node = spec.get("node") if isinstance(spec, dict) else None
+        if bone not in _BONES:
+            warnings.append(f"humanoid bone name {bone!r} is not a VRM 1.0 bone; ignored")
+        elif isinstance(node, int) and _valid_node(node, n_nodes):
+            found[bone] = node
+        else:
+            warnings.append(
+                f"humanoid bone '{bone}' refers to node {node}, "
+                f"but there are {n_nodes} nodes; ignored"
+            )
+    return {b: found[b] for b in HUMANOID_BONES if b in found}
 
 
 def humanoid_v0(doc: GltfDocument, n_nodes: int, warnings: list[str]) -> dict[str, int]:

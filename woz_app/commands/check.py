@@ -1,19 +1,126 @@
-"""``woz-app check``: placeholder until its issue lands."""
+"""``woz-app check PATH…``: validate behaviour files, characters and utterance libraries.
+
+For each PATH:
+
+* a behaviour file (``*.xml``) is loaded with the clip loaders of ``woz_app.character`` (BVH,
+  glTF/VRM, VRMA and woz clip JSON) and every definition built; it prints
+  ``OK <file>: N definitions, inputs: a, b`` (then a ``note`` line naming definitions ``main``
+  never uses, if any) or the :class:`~woz_app.motion.BehaviourError`
+  message (``file:line <Element> attribute 'x': what was expected``);
+* a directory is checked by the first matching entry of :data:`DIRECTORY_CHECKS`: a character
+  folder (``character.toml``), an utterance library (``utterances.toml``) or a folder holding a
+  ``behaviour.xml``.  Characters and utterance libraries are extension points: later work adds
+  their own checks there; for now a character folder's ``behaviour.xml`` is checked.
+
+Errors go to stderr.  Exit status: 0 when everything is valid, 1 when anything is invalid or
+unreadable, 2 when a path is of a kind that cannot be checked yet.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["DIRECTORY_CHECKS", "CheckResult", "add_arguments", "check_behaviour", "run"]
+
+CheckResult = tuple[int, list[str], list[str]]
+"""``(status, stdout lines, stderr lines)`` of one check."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register this command's arguments."""
-    del parser
+    parser.add_argument(
+        "paths",
+        metavar="PATH",
+        nargs="+",
+        type=Path,
+        help="behaviour file (.xml), character folder or utterance library",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=None, help="seed to build random parameters with"
+    )
+
+
+def _clip_loaders() -> Any:
+    from woz_app.motion import ClipLoaders
+
+    try:
+        from woz_app.character.clip_files import clip_loaders
+    except ImportError:  # the character package is optional for behaviour checks
+        return ClipLoaders()
+    return ClipLoaders(clip_loaders())
+
+
+def check_behaviour(path: Path, seed: int | None = None) -> CheckResult:
+    """Load the behaviour file ``path``; report ``OK …`` or its error."""
+    from woz_app.motion import BehaviourError, load_behaviour
+
+    try:
+        behaviour = load_behaviour(path, seed, loaders=_clip_loaders())
+    except BehaviourError as exc:
+        return 1, [], [str(exc)]
+    inputs = ", ".join(sorted(behaviour.inputs)) or "none"
+    count = len(behaviour.definitions)
+    noun = "definition" if count == 1 else "definitions"
+    lines = [f"OK {path}: {count} {noun}, inputs: {inputs}"]
+    if behaviour.unused:
+        names = ", ".join(sorted(behaviour.unused))
+        lines.append(f"note {path}: defined but not used by main: {names}")
+    return 0, lines, []
+
+
+def _check_character(path: Path, seed: int | None) -> CheckResult:
+    behaviour = path / "behaviour.xml"
+    lines = [f"note {path}: character.toml itself is not checked yet (only its behaviour.xml)"]
+    if not behaviour.is_file():
+        return 0, lines, []
+    status, out, err = check_behaviour(behaviour, seed)
+    return status, out + lines, err
+
+
+def _check_utterances(path: Path, seed: int | None) -> CheckResult:
+    del seed
+    return 2, [], [f"{path}: utterance library checks are not available yet"]
+
+
+def _check_folder_behaviour(path: Path, seed: int | None) -> CheckResult:
+    return check_behaviour(path / "behaviour.xml", seed)
+
+
+DIRECTORY_CHECKS: list[tuple[str, Callable[[Path, int | None], CheckResult]]] = [
+    ("character.toml", _check_character),
+    ("utterances.toml", _check_utterances),
+    ("behaviour.xml", _check_folder_behaviour),
+]
+"""Marker file → check, tried in order for a directory (extension point for later issues)."""
+
+
+def check_path(path: Path, seed: int | None = None) -> CheckResult:
+    """Check one path (see the module docstring)."""
+    if path.is_dir():
+        for marker, check in DIRECTORY_CHECKS:
+            if (path / marker).is_file():
+                return check(path, seed)
+        markers = ", ".join(m for m, _ in DIRECTORY_CHECKS)
+        return 1, [], [f"{path}: nothing to check (expected a folder with one of {markers})"]
+    if not path.exists():
+        return 1, [], [f"{path}: no such file or directory"]
+    if path.suffix.lower() == ".xml":
+        return check_behaviour(path, seed)
+    return 2, [], [f"{path}: cannot check this kind of file yet (expected a behaviour .xml)"]
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command; return the exit status."""
-    del args
-    print("woz-app check: not implemented yet")
-    return 2
+    """Check every path; return the worst status (0 valid, 1 invalid, 2 unsupported)."""
+    statuses: list[int] = []
+    for path in args.paths:
+        status, out, err = check_path(Path(path), args.seed)
+        for line in out:
+            print(line)
+        for line in err:
+            print(line, file=sys.stderr)
+        statuses.append(status)
+    return 1 if 1 in statuses else max(statuses, default=0)

@@ -23,6 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=Path("sessions"),
         help="where session folders are written (default: ./sessions)",
     )
+    parser.add_argument(
+        "--utterances", type=Path, default=None, help="utterance library folder (utterances/<name>)"
+    )
     parser.add_argument("--rate", type=float, default=90.0, help="frame rate in Hz (default 90)")
     parser.add_argument(
         "--participant-screen",
@@ -30,6 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="N",
         help="open the participant window full screen on screen N (0-based) at start",
+    )
+    parser.add_argument(
+        "--msaa", type=int, default=4, metavar="N", help="multisampling of the views (0 = off)"
     )
     parser.add_argument("--seed", type=int, default=None, help="seed for the behaviours")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -50,5 +56,7 @@ def run(args: argparse.Namespace) -> int:
             rate_hz=args.rate,
             participant_screen=args.participant_screen,
             seed=args.seed,
+            gl_samples=args.msaa,
+            utterances=args.utterances,
         )
     )

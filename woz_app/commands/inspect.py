@@ -96,8 +96,14 @@ def run(args: argparse.Namespace) -> int:
     except (WozError, OSError) as exc:
         print(f"woz-app inspect: {exc}", file=sys.stderr)
         return 1
-    if args.json:
-        print(json.dumps(data))
-    else:
-        _print_readable(path, data)
+    try:
+        if args.json:
+            print(json.dumps(data))
+        else:
+            _print_readable(path, data)
+        sys.stdout.flush()
+    except BrokenPipeError:  # `woz-app inspect … | head`: the reader left; stay quiet
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0

@@ -14,6 +14,12 @@
 
 from __future__ import annotations
 
+from woz_app.control.character_state import (
+    CharacterStateSampler,
+    character_state,
+    gaze_direction,
+    heading_deg,
+)
 from woz_app.control.desk_controller import (
     DeskConfig,
     DeskController,
@@ -27,6 +33,7 @@ from woz_app.control.frame_stats import FrameStats, FrameSummary
 from woz_app.control.idle import idle_motion
 
 __all__ = [
+    "CharacterStateSampler",
     "DeskConfig",
     "DeskController",
     "DeskError",
@@ -38,5 +45,8 @@ __all__ = [
     "FrameSummary",
     "Level",
     "SessionForm",
+    "character_state",
+    "gaze_direction",
+    "heading_deg",
     "idle_motion",
 ]

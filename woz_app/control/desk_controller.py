@@ -22,7 +22,9 @@ from datetime import datetime
 from enum import StrEnum
 from pathlib import Path
 
+from woz_app.control.character_state import CharacterStateSampler
 from woz_app.control.errors import DeskInputError, DeskStateError
+from woz_app.motion import Pose
 from woz_app.session import (
     Clock,
     Event,
@@ -145,6 +147,7 @@ class DeskController:
         self.messages: deque[DeskMessage] = deque(maxlen=self.MAX_MESSAGES)
         self._listeners: list[Listener] = []
         self._state_listeners: list[Callable[[DeskState], None]] = []
+        self._state_sampler = CharacterStateSampler()
 
     # ------------------------------------------------------------------ observation
     def add_listener(self, listener: Listener) -> None:
@@ -220,6 +223,7 @@ class DeskController:
         session = Session.open(cfg.sessions_dir, metadata, self._clock, self._wall_clock())
         self._session = session
         self._writer_failure_reported = False
+        self._state_sampler.reset()
         self._emit(DeskMessage(Level.INFO, f"Session started: {session.folder}", "session", 0.0))
         self._emit_state()
         return session
@@ -271,6 +275,19 @@ class DeskController:
         self._log(session, event)
         return event
 
+    def note_setting(self, name: str, value: JsonValue) -> Event | None:
+        """Log a desk setting the operator changed (``parameter`` event) if a session runs.
+
+        Unlike :meth:`set_parameter` this is not an error without a session: desk actions such
+        as opening the participant window are logged when there is a log to write to.
+        """
+        session = self._session
+        if session is None:
+            return None
+        event = parameter(session.now(), name, value)
+        self._log(session, event)
+        return event
+
     def report(self, level: Level, text: str, where: str = "") -> DeskMessage:
         """Show a problem to the operator and, during a session, log it; never raises.
 
@@ -290,6 +307,15 @@ class DeskController:
                 _log.error("could not log the %s: %s", level.value, exc)
         self._emit(message)
         return message
+
+    def on_frame(self, pose: Pose) -> None:
+        """Take the frame's pose: logs ``character_state`` at 10 Hz while a session runs."""
+        session = self._session
+        if session is None:
+            return
+        event = self._state_sampler.sample(session.now(), pose)
+        if event is not None:
+            self._log(session, event)
 
     def poll(self) -> None:
         """Check the running session's log writer once per frame; report a failure once."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from PySide6.QtCore import Qt, QTimer
-from PySide6.QtGui import QAction, QCloseEvent, QGuiApplication
+from PySide6.QtGui import QAction, QCloseEvent, QGuiApplication, QShowEvent
 from PySide6.QtWidgets import QDockWidget, QLabel, QMainWindow, QMenu, QWidget
 
 from woz_app import __version__
@@ -50,14 +50,17 @@ class DeskWindow(QMainWindow):
         self.setWindowTitle(f"woz-app desk {__version__}")
         self.resize(1200, 760)
 
-        self.view = CharacterView(drawable_factory, shadows=False)
+        self.view = CharacterView(drawable_factory)
         self.setCentralWidget(self.view)
         loop.add_view(self.view)
 
         self.session_panel = SessionPanel(controller)
         self.messages = MessagesPanel()
         self._dock("Session", self.session_panel, Qt.DockWidgetArea.RightDockWidgetArea)
-        self._dock("Messages", self.messages, Qt.DockWidgetArea.BottomDockWidgetArea)
+        messages_dock = self._dock(
+            "Messages", self.messages, Qt.DockWidgetArea.BottomDockWidgetArea
+        )
+        self.resizeDocks([messages_dock], [130], Qt.Orientation.Vertical)
 
         self.frame_label = QLabel("– fps")
         self.session_label = QLabel("No session")
@@ -69,6 +72,7 @@ class DeskWindow(QMainWindow):
         controller.add_state_listener(self._on_state_changed)
         self.view.gl_failed.connect(self._on_view_failed)
         self.view.draw_failed.connect(self._on_view_failed)
+        self.view.gl_ready.connect(self._on_view_ready)
         for message in controller.messages:
             self.messages.add_message(message)
 
@@ -136,6 +140,8 @@ class DeskWindow(QMainWindow):
             self.participant_window = window
         self.participant_window.show_on(screen, full_screen)
         self.close_participant_action.setEnabled(True)
+        name = screen.name() if screen is not None else ""
+        self.controller.note_setting("participant_window", f"open on {name}".strip())
 
     def close_participant_window(self) -> None:
         """Close the participant window if open."""
@@ -149,6 +155,7 @@ class DeskWindow(QMainWindow):
             window.deleteLater()
         self.participant_window = None
         self.close_participant_action.setEnabled(False)
+        self.controller.note_setting("participant_window", "closed")
 
     # ------------------------------------------------------------------ slots
     def _on_message(self, message: DeskMessage) -> None:
@@ -160,6 +167,16 @@ class DeskWindow(QMainWindow):
 
     def _on_view_failed(self, text: str) -> None:
         self.controller.report(Level.ERROR, text, "render")
+
+    def _on_view_ready(self, info: str) -> None:
+        self.statusBar().showMessage(f"OpenGL {info}", 8000)
+        if self.view.software_gl:
+            self.controller.report(
+                Level.WARNING,
+                f"OpenGL runs in software ({info}): expect a low frame rate. "
+                "Shadows are off; `woz-app desk --msaa 0` about doubles the rate.",
+                "render",
+            )
 
     def _on_state_changed(self, state: DeskState) -> None:
         if state is DeskState.IDLE:
@@ -174,6 +191,18 @@ class DeskWindow(QMainWindow):
             minutes, seconds = divmod(int(t), 60)
             self.session_label.setText(f"● {session.folder.name} {minutes:02d}:{seconds:02d}")
             self.session_panel.refresh_time()
+
+    GL_CHECK_DELAY_MS = 3000
+
+    def showEvent(self, event: QShowEvent) -> None:
+        """Check a few seconds after showing that the views got a GL context."""
+        super().showEvent(event)
+        QTimer.singleShot(self.GL_CHECK_DELAY_MS, self, self._check_views)
+
+    def _check_views(self) -> None:
+        self.view.check_gl()
+        if self.participant_window is not None:
+            self.participant_window.view.check_gl()
 
     def closeEvent(self, event: QCloseEvent) -> None:
         """Stop the session (logged as ``quit``), the loop and the participant window."""

@@ -1,7 +1,8 @@
 """The frame loop: a ``QTimer`` tick on the main thread (DESIGN §9).
 
-Each tick reads the clock once, samples the motion, hands the pose to every view and lets the
-controller check the session log.  An exception inside a tick is caught at the tick boundary,
+Each tick reads the clock once, samples the motion, hands the pose to every view and to the
+controller (which logs ``character_state`` at 10 Hz during a session) and lets the controller
+check the session log.  An exception inside a tick is caught at the tick boundary,
 reported (once per distinct message, so a persistent fault does not flood the log) and the
 loop goes on with the next tick.
 """
@@ -97,6 +98,7 @@ class FrameLoop(QObject):
             self.sample_ms = (time.perf_counter() - start) * 1e3
             for view in self.views:
                 view.set_pose(pose, self.sample_ms)
+            self._controller.on_frame(pose)
             self._controller.poll()
         except Exception as exc:  # the frame-tick boundary (house style rule 15)
             message = f"The frame loop failed: {type(exc).__name__}: {exc}"

@@ -44,7 +44,8 @@ class CharacterView(QOpenGLWidget):
     interactive
         Whether the mouse orbits (left drag), pans (right/middle drag) and zooms (wheel).
     shadows
-        Whether the key light casts shadows.
+        Whether the key light casts shadows: ``True``, ``False`` or ``None`` (default: only
+        with hardware OpenGL; software rendering is too slow for the extra pass).
     """
 
     gl_failed = Signal(str)
@@ -52,6 +53,8 @@ class CharacterView(QOpenGLWidget):
     draw_failed = Signal(str)
     """One frame failed to draw (reported once per distinct message)."""
     camera_changed = Signal()
+    gl_ready = Signal(str)
+    """GL and the scene are set up; the argument is ``"<GL version> / <renderer>"``."""
 
     def __init__(
         self,
@@ -59,7 +62,7 @@ class CharacterView(QOpenGLWidget):
         camera: OrbitCamera | None = None,
         *,
         interactive: bool = True,
-        shadows: bool = False,
+        shadows: bool | None = None,
         parent: QWidget | None = None,
     ) -> None:
         super().__init__(parent)
@@ -86,6 +89,12 @@ class CharacterView(QOpenGLWidget):
         return self._failure
 
     @property
+    def software_gl(self) -> bool:
+        """Whether OpenGL runs on the CPU (Mesa llvmpipe/softpipe): expect low frame rates."""
+        info = self.gl_info.lower()
+        return any(name in info for name in ("llvmpipe", "softpipe", "swrast"))
+
+    @property
     def ready(self) -> bool:
         """Whether GL and the scene are set up."""
         return self._scene is not None and self._failure is None
@@ -109,6 +118,24 @@ class CharacterView(QOpenGLWidget):
         self.sample_ms = sample_ms
         self.update()
 
+    def check_gl(self) -> bool:
+        """Report (``gl_failed``) a view whose GL context never came up; return readiness.
+
+        Qt does not call :meth:`initializeGL` when it cannot create the context at all, so the
+        desk calls this shortly after showing the window.
+        """
+        if self.ready:
+            return True
+        if self._failure is None and self.isVisible():
+            ctx = self.context()
+            if ctx is None or not ctx.isValid():
+                self._fail(
+                    "No OpenGL context could be created for the character view: the display "
+                    "offers no OpenGL 3.3 core profile (check the graphics driver, or run "
+                    "with QT_XCB_GL_INTEGRATION=xcb_glx)."
+                )
+        return False
+
     # ------------------------------------------------------------------ GL
     def initializeGL(self) -> None:
         """Create the renderer and the scene with this view's context current."""
@@ -125,18 +152,20 @@ class CharacterView(QOpenGLWidget):
             return
         try:
             ratio = self.devicePixelRatioF()
+            self.gl_info = FramebufferRenderer.gl_info()
+            shadows = not self.software_gl if self._shadows is None else self._shadows
             self._renderer = FramebufferRenderer(
                 max(1, int(self.width() * ratio)),
                 max(1, int(self.height() * ratio)),
-                shadows=self._shadows,
+                shadows=shadows,
             )
-            self.gl_info = self._renderer.gl_info()
             self._scene = CharacterScene(self._factory(), self._camera)
         except Exception as exc:  # GL/driver/drawable failures: shown, not fatal
             self._fail(f"The character view cannot be set up: {exc}")
             return
         ctx.aboutToBeDestroyed.connect(self._release)
         _log.info("character view: OpenGL %s", self.gl_info)
+        self.gl_ready.emit(self.gl_info)
 
     def paintGL(self) -> None:
         """Draw the current pose into the widget's framebuffer."""

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from PySide6.QtCore import Signal
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QKeySequence, QShortcut
 from PySide6.QtWidgets import (
     QFormLayout,
     QGroupBox,
@@ -74,6 +75,12 @@ class SessionPanel(QWidget):
         self.stop_button.clicked.connect(self._on_stop_clicked)
         self.marker_button.clicked.connect(self._on_marker_clicked)
         self.marker_text.returnPressed.connect(self._on_marker_clicked)
+        focus_marker = QShortcut(QKeySequence("Ctrl+M"), self)
+        focus_marker.setContext(Qt.ShortcutContext.ApplicationShortcut)
+        focus_marker.activated.connect(self.marker_text.setFocus)
+        self.marker_button.setToolTip(
+            "Log the note as a marker (Enter in the field; Ctrl+M to type)"
+        )
         controller.add_state_listener(self._on_state_changed)
         self._on_state_changed(controller.state)
 

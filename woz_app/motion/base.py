@@ -20,6 +20,7 @@ and calls :meth:`Motion.handle_event` on each.
 from __future__ import annotations
 
 import math
+import weakref
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
@@ -48,6 +49,7 @@ class Motion(Node, ABC):
 
     layout: ChannelLayout
     name: str | None = None
+    _parents: list[weakref.ref[Motion]] | None = None
 
     @property
     @abstractmethod
@@ -93,9 +95,20 @@ class Motion(Node, ABC):
         self._layout_changed()
         for child in self.children:
             child.set_layout(layout)
+        # a shared sub-tree moved by one parent moves every parent that adopted it
+        for ref in self._parents or ():
+            parent = ref()
+            if parent is not None:
+                parent.set_layout(layout)
+
+    def adopt(self, parent: Motion) -> None:
+        """Record ``parent`` so that a later :meth:`set_layout` of this motion moves it too."""
+        if self._parents is None:
+            self._parents = []
+        self._parents.append(weakref.ref(parent))
 
     def _layout_changed(self) -> None:
-        """Hook: :attr:`layout` changed; rebuild index arrays."""
+        """Rebuild layout-dependent index arrays (hook: :attr:`layout` changed)."""
 
     @property
     def is_bounded(self) -> bool:
@@ -133,7 +146,7 @@ class Motion(Node, ABC):
         return t
 
     def count_nodes(self) -> int:
-        """Number of distinct motion instances in this tree (for benchmarks and diagnostics)."""
+        """Count the distinct motion instances in this tree (benchmarks, diagnostics)."""
         seen: set[int] = set()
         stack: list[Motion] = [self]
         while stack:
@@ -149,10 +162,16 @@ class Motion(Node, ABC):
         return f"<{type(self).__name__}{label} duration={self.duration:g}>"
 
 
-def align_layouts(motions: Sequence[Motion], layout: ChannelLayout | None = None) -> ChannelLayout:
+def align_layouts(
+    motions: Sequence[Motion],
+    layout: ChannelLayout | None = None,
+    parent: Motion | None = None,
+) -> ChannelLayout:
     """Move ``motions`` onto one layout, the union of theirs (and ``layout``), and return it.
 
-    Called by combinators at construction so that sampling never re-indexes poses.
+    Called by combinators at construction so that sampling never re-indexes poses.  With
+    ``parent`` each motion adopts it afterwards, so that moving a shared
+    child later moves the parent (and its other children) too.
     """
     out = layout
     for m in motions:
@@ -161,4 +180,7 @@ def align_layouts(motions: Sequence[Motion], layout: ChannelLayout | None = None
         out = ChannelLayout.standard()
     for m in motions:
         m.set_layout(out)
+    if parent is not None:
+        for m in motions:
+            m.adopt(parent)
     return out

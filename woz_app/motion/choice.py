@@ -101,7 +101,7 @@ class Choice(Switcher):
         return self.names[self._index]
 
     def initial_index(self) -> int:
-        """The default child."""
+        """Return the default child."""
         return self._default
 
     def next_index(self) -> int:
@@ -158,9 +158,7 @@ class FSM(Switcher):
         names = [n for n, _ in pairs]
         if len(set(names)) != len(names):
             raise MotionError(f"FSM: duplicate state names {names}")
-        super().__init__(
-            [m for _, m in pairs], blend, accumulate_root=accumulate_root, name=name
-        )
+        super().__init__([m for _, m in pairs], blend, accumulate_root=accumulate_root, name=name)
         self.states: tuple[str, ...] = tuple(names)
         self._by_name = {n: i for i, n in enumerate(names)}
         self.transitions: tuple[Transition, ...] = tuple(transitions)
@@ -189,11 +187,11 @@ class FSM(Switcher):
         return self.states[self._index]
 
     def initial_index(self) -> int:
-        """The initial state."""
+        """Return the initial state."""
         return self._initial
 
     def next_index(self) -> int:
-        """A state's motion loops while it is active."""
+        """Return the current state: its motion loops while it is active."""
         return self._index
 
     def handle_event(self, event: str, t: float) -> None:
@@ -247,6 +245,7 @@ class RandomChoice(Switcher):
         last = self._last
         self._index = self._pick()
         self._start = 0.0
+        self._end = None
         self._fade.active = False
         self._last = None
         if last is not None and self.blend > 0.0:
@@ -255,7 +254,7 @@ class RandomChoice(Switcher):
             self._last = (0.0, last[1])
 
     def handle_event(self, event: str, t: float) -> None:
-        """An event naming a child forces the next pick."""
+        """Force the next pick to the child named ``event`` (others are ignored)."""
         i = self._names.get(event)
         if i is not None:
             self._forced = i

@@ -1,4 +1,4 @@
-"""Combiners: :class:`Add`, :class:`Subtract`, :class:`Blend`, :class:`MultiBlend`, :class:`Override`.
+"""Combiners: :class:`Add`, :class:`Subtract`, :class:`Blend`, :class:`MultiBlend`, ``Override``.
 
 Each combinator aligns its children on one layout (the union) when it is built.  The duration
 is the longest child's; a shorter child holds its last pose.  Random access when every child
@@ -52,7 +52,7 @@ class _Combiner(Motion):
                 raise MotionError(f"{type(self).__name__}: {c!r} is not a motion")
         self._children: tuple[Motion, ...] = tuple(children)
         self.name = name
-        self.layout = align_layouts(self._children)
+        self.layout = align_layouts(self._children, parent=self)
 
     @property
     def children(self) -> Sequence[Motion]:

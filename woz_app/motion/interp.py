@@ -15,10 +15,7 @@ cubic in the segment parameter ``s ∈ [0, 1]``::
 Quaternion tracks are made hemisphere-consistent (each key on the side of the previous one),
 evaluated component-wise and normalised (as glTF does for CUBICSPLINE rotations); this passes
 through the keys, is C1 and always unit.  ``linear`` quaternion tracks are slerped instead
-(:class:`SlerpSampler`).
-
-A :class:`Locator` finds the segment of every track for one time with a single
-``searchsorted`` over all tracks' segment starts, each track offset by ``k · span``.
+(:class:`ClipSampler`).
 """
 
 from __future__ import annotations
@@ -32,9 +29,7 @@ import numpy.typing as npt
 from woz_app.motion.clip import Interpolation, Track
 from woz_app.motion.pose import FloatArray
 
-IndexArray = npt.NDArray[np.intp]
-
-__all__ = ["Locator", "PolySampler", "SlerpSampler", "hemisphere_aligned", "segment_coefficients"]
+__all__ = ["ClipSampler", "hemisphere_aligned", "segment_coefficients"]
 
 
 def hemisphere_aligned(values: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -101,146 +96,171 @@ def segment_coefficients(
     return inv_h, coeffs
 
 
-class Locator:
-    """Segment lookup for a group of tracks: ``(idx, s)`` for one time.
+class _Group:
+    """Tracks sharing one key-time array: one ``bisect`` and one small matrix product."""
 
-    Parameters
-    ----------
-    times
-        Key times of each track (``(n_k,)`` each, strictly increasing, non-negative).
-    """
+    __slots__ = ("coeffs", "hi", "inv_h", "inv_sin", "lo", "q0", "q1", "slerp", "starts", "theta")
 
-    __slots__ = (
-        "_base",
-        "_first",
-        "_lo_hi",
-        "_offsets",
-        "_shared",
-        "hi",
-        "lo",
-        "n_tracks",
-        "starts",
-        "starts_off",
-    )
+    def __init__(self, times: FloatArray, slerp: bool) -> None:
+        self.starts: list[float] = times.tolist()
+        self.lo: float = self.starts[0]
+        self.hi: float = self.starts[-1]
+        inv_h = np.zeros(len(times))
+        inv_h[:-1] = 1.0 / np.diff(times)
+        self.inv_h: list[float] = inv_h.tolist()
+        self.slerp = slerp
+        self.coeffs = np.zeros((len(times), 4, 0))
+        self.q0 = self.q1 = np.zeros((len(times), 0, 4))
+        self.theta = self.inv_sin = np.zeros((len(times), 0))
 
-    def __init__(self, times: Sequence[FloatArray]) -> None:
-        self.n_tracks = len(times)
-        span = max((float(t[-1]) for t in times), default=0.0) + 1.0
+    def locate(self, t: float) -> tuple[int, float]:
+        tc = self.lo if t < self.lo else (self.hi if t > self.hi else t)
+        i = bisect_right(self.starts, tc) - 1
+        return i, (tc - self.starts[i]) * self.inv_h[i]
+
+
+class _MultiGroup:
+    """Polynomial tracks of one width with *different* key times: one ``searchsorted``."""
+
+    __slots__ = ("coeffs", "hi", "inv_h", "lo", "offsets", "starts", "starts_off", "width")
+
+    def __init__(self, times: list[FloatArray], coeffs: list[FloatArray], width: int) -> None:
+        span = max(float(t[-1]) for t in times) + 1.0
+        self.width = width
         self.lo = np.array([float(t[0]) for t in times])
         self.hi = np.array([float(t[-1]) for t in times])
-        self.starts = np.concatenate(times) if times else np.zeros(0)
-        self._offsets = np.arange(self.n_tracks) * span
-        self.starts_off = (
-            np.concatenate([t + i * span for i, t in enumerate(times)]) if times else np.zeros(0)
+        self.offsets = np.arange(len(times)) * span
+        self.starts = np.concatenate(times)
+        self.starts_off = np.concatenate([t + k * span for k, t in enumerate(times)])
+        inv = []
+        for t in times:
+            ih = np.zeros(len(t))
+            ih[:-1] = 1.0 / np.diff(t)
+            inv.append(ih)
+        self.inv_h = np.concatenate(inv)
+        self.coeffs = np.concatenate(coeffs)  # (total keys, 4, width)
+
+    def __call__(self, t: float) -> FloatArray:
+        tc = np.minimum(np.maximum(t, self.lo), self.hi)
+        idx = np.searchsorted(self.starts_off, tc + self.offsets, "right") - 1
+        s = (tc - self.starts[idx]) * self.inv_h[idx]
+        c = self.coeffs[idx]
+        out: FloatArray = c[:, 0] + s[:, None] * (
+            c[:, 1] + s[:, None] * (c[:, 2] + s[:, None] * c[:, 3])
         )
-        # tracks keyed at identical times share one search
-        first = times[0] if times else None
-        self._shared: bool = first is not None and all(
-            t.shape == first.shape and np.array_equal(t, first) for t in times
-        )
-        self._lo_hi = (float(self.lo[0]), float(self.hi[0])) if self._shared else (0.0, 0.0)
-        self._first: list[float] = first.tolist() if first is not None else []
-        self._base: IndexArray = np.arange(self.n_tracks) * len(self._first)
-
-    def locate(self, t: float) -> tuple[IndexArray, FloatArray | float]:
-        """Return the global segment index per track ``(n_tracks,)`` and the local parameter."""
-        if self._shared:
-            lo, hi = self._lo_hi
-            tc = lo if t < lo else (hi if t > hi else t)
-            i = bisect_right(self._first, tc) - 1
-            return self._base + i, tc - float(self._first[i])
-        tcs = np.minimum(np.maximum(t, self.lo), self.hi)
-        idx: IndexArray = np.searchsorted(self.starts_off, tcs + self._offsets, "right") - 1
-        return idx, tcs - self.starts[idx]
+        return out.reshape(-1)
 
 
-class PolySampler:
-    """Evaluates a group of polynomial tracks of one width at one time.
+class ClipSampler:
+    """Evaluates many tracks at one time into one flat vector (track order, components).
+
+    Tracks keyed at identical times form a group evaluated together: a ``bisect`` for the
+    segment, then ``[1, s, s², s³] · C`` for polynomial tracks, or a vectorised slerp for
+    ``linear`` quaternion tracks.  Cost is independent of the number of keys.
 
     Parameters
     ----------
     tracks
-        Tracks of equal width; quaternion tracks (``normalize=True``) are hemisphere-aligned.
-    normalize
-        Normalise each result row (quaternions).
+        The tracks, in output order.
+    is_quat
+        Per track: whether it holds rotations (hemisphere-aligned; ``linear`` ones slerp).
+        Polynomial rotation results are *not* normalised here (the caller normalises rows).
     interpolation
-        Override every track's interpolation (``None`` keeps each track's own).
+        Override for every track's interpolation (``None`` keeps each track's own).
     """
-
-    __slots__ = ("_coeffs", "_inv_h", "_loc", "_normalize", "width")
 
     def __init__(
         self,
         tracks: Sequence[Track],
-        *,
-        normalize: bool = False,
+        is_quat: Sequence[bool],
         interpolation: Interpolation | None = None,
     ) -> None:
-        self._normalize = normalize
-        self.width = tracks[0].width if tracks else 1
-        inv_hs: list[FloatArray] = []
-        coeffs: list[FloatArray] = []
-        for tr in tracks:
+        offsets = np.cumsum([0] + [tr.width for tr in tracks])
+        self.size = int(offsets[-1])
+        groups: dict[tuple[bytes, bool], tuple[_Group, list[FloatArray], list[int]]] = {}
+        for k, (tr, q) in enumerate(zip(tracks, is_quat, strict=True)):
+            interp = interpolation or tr.interpolation
+            slerp = q and interp is Interpolation.LINEAR and len(tr.times) > 1
+            key = (tr.times.tobytes(), slerp)
+            if key not in groups:
+                groups[key] = (_Group(tr.times, slerp), [], [])
+            group, parts, positions = groups[key]
             values, tin, tout = tr.values, tr.in_tangents, tr.out_tangents
-            if normalize:
+            if q:
                 values, signs = hemisphere_aligned(values)
                 if tin is not None and tout is not None:
                     tin, tout = tin * signs[:, None], tout * signs[:, None]
-            ih, c = segment_coefficients(
-                tr.times, values, interpolation or tr.interpolation, tin, tout
+            if slerp:
+                parts.append(values)
+            else:
+                _, c = segment_coefficients(tr.times, values, interp, tin, tout)
+                parts.append(c.transpose(0, 2, 1))  # (n, 4, width)
+            positions.extend(range(int(offsets[k]), int(offsets[k + 1])))
+        self._groups: list[tuple[_Group, slice | npt.NDArray[np.intp]]] = []
+        self._multi: list[tuple[_MultiGroup, npt.NDArray[np.intp]]] = []
+        poly = [k for k, (g, _, _) in groups.items() if not g.slerp]
+        if len(poly) > 3:
+            # many distinct key-time arrays: merge them per width into vectorised lookups
+            by_width: dict[int, tuple[list[FloatArray], list[FloatArray], list[int]]] = {}
+            for key in poly:
+                group, parts, positions = groups.pop(key)
+                times = np.array(group.starts)
+                for c in parts:
+                    w = c.shape[2]
+                    entry = by_width.setdefault(w, ([], [], []))
+                    entry[0].append(times)
+                    entry[1].append(c)
+                entry_pos = positions
+                n_done = 0
+                for c in parts:
+                    w = c.shape[2]
+                    by_width[w][2].extend(entry_pos[n_done : n_done + w])
+                    n_done += w
+            for w, (times_l, coeff_l, pos_l) in by_width.items():
+                self._multi.append(
+                    (_MultiGroup(times_l, coeff_l, w), np.array(pos_l, dtype=np.intp))
+                )
+        for group, parts, positions in groups.values():
+            if group.slerp:
+                q0 = np.stack(parts, axis=1)  # (n, tracks, 4)
+                q1 = np.concatenate([q0[1:], q0[-1:]])
+                d = np.clip(np.einsum("ntj,ntj->nt", q0, q1), -1.0, 1.0)
+                theta = np.maximum(np.arccos(d), 1e-9)  # sin(sθ)/sin θ → s as θ → 0
+                group.q0, group.q1 = q0, q1
+                group.theta, group.inv_sin = theta, 1.0 / np.sin(theta)
+            else:
+                group.coeffs = np.ascontiguousarray(np.concatenate(parts, axis=2))
+            pos = np.array(positions, dtype=np.intp)
+            contiguous = bool(np.all(np.diff(pos) == 1)) if pos.size > 1 else True
+            where: slice | npt.NDArray[np.intp] = (
+                slice(int(pos[0]), int(pos[-1]) + 1) if contiguous and pos.size else pos
             )
-            inv_hs.append(ih)
-            coeffs.append(c)
-        self._loc = Locator([tr.times for tr in tracks])
-        self._inv_h = np.concatenate(inv_hs) if inv_hs else np.zeros(0)
-        self._coeffs = np.concatenate(coeffs) if coeffs else np.zeros((0, self.width, 4))
+            self._groups.append((group, where))
+        self._pw = np.empty(4)
+
+    @property
+    def n_groups(self) -> int:
+        """Number of distinct key-time groups (each costs one lookup per sample)."""
+        return len(self._groups) + len(self._multi)
 
     def __call__(self, t: float) -> FloatArray:
-        """Values ``(n_tracks, width)`` at time ``t`` (clamped to each track's key range)."""
-        idx, dt = self._loc.locate(t)
-        s = (dt * self._inv_h[idx])[:, None]
-        c = self._coeffs[idx]
-        out: FloatArray = c[:, :, 0] + s * (c[:, :, 1] + s * (c[:, :, 2] + s * c[:, :, 3]))
-        if self._normalize:
-            out /= np.sqrt(np.einsum("ij,ij->i", out, out))[:, None]
-        return out
-
-
-class SlerpSampler:
-    """Evaluates a group of ``linear`` quaternion tracks by shortest-arc slerp."""
-
-    __slots__ = ("_inv_h", "_inv_sin", "_loc", "_q0", "_q1", "_theta")
-
-    def __init__(self, tracks: Sequence[Track]) -> None:
-        q0s: list[FloatArray] = []
-        q1s: list[FloatArray] = []
-        inv_hs: list[FloatArray] = []
-        for tr in tracks:
-            q, _ = hemisphere_aligned(tr.values)
-            q0s.append(q)
-            q1s.append(np.concatenate([q[1:], q[-1:]]))
-            ih = np.zeros(len(q))
-            ih[:-1] = 1.0 / np.diff(tr.times)
-            inv_hs.append(ih)
-        self._loc = Locator([tr.times for tr in tracks])
-        self._q0 = np.concatenate(q0s) if q0s else np.zeros((0, 4))
-        self._q1 = np.concatenate(q1s) if q1s else np.zeros((0, 4))
-        self._inv_h = np.concatenate(inv_hs) if inv_hs else np.zeros(0)
-        d = np.clip(np.einsum("ij,ij->i", self._q0, self._q1), -1.0, 1.0)
-        self._theta = np.arccos(d)
-        st = np.sin(self._theta)
-        self._inv_sin = np.where(st < 1e-6, 0.0, 1.0 / np.where(st < 1e-6, 1.0, st))
-
-    def __call__(self, t: float) -> FloatArray:
-        """Unit quaternions ``(n_tracks, 4)`` at time ``t``."""
-        idx, dt = self._loc.locate(t)
-        s = dt * self._inv_h[idx]
-        th = self._theta[idx]
-        inv = self._inv_sin[idx]
-        lin = inv == 0.0
-        w0 = np.where(lin, 1.0 - s, np.sin((1.0 - s) * th) * inv)
-        w1 = np.where(lin, s, np.sin(s * th) * inv)
-        out: FloatArray = self._q0[idx] * w0[:, None] + self._q1[idx] * w1[:, None]
-        if lin.any():
-            out /= np.sqrt(np.einsum("ij,ij->i", out, out))[:, None]
+        """Return the flat ``(size,)`` vector of every track's components at time ``t``."""
+        out = np.empty(self.size)
+        pw = self._pw
+        for g, where in self._groups:
+            i, s = g.locate(t)
+            if g.slerp:
+                th = g.theta[i]
+                inv = g.inv_sin[i]
+                w0 = np.sin((1.0 - s) * th) * inv
+                w1 = np.sin(s * th) * inv
+                out[where] = (g.q0[i] * w0[:, None] + g.q1[i] * w1[:, None]).reshape(-1)
+            else:
+                pw[0] = 1.0
+                pw[1] = s
+                pw[2] = s * s
+                pw[3] = s * s * s
+                out[where] = pw @ g.coeffs[i]
+        for mg, pos in self._multi:
+            out[pos] = mg(t)
         return out

@@ -7,10 +7,12 @@ Constructor keywords (XML attributes map onto them)
     ``linear`` | ``step`` (or an :class:`~woz_app.motion.clip.Interpolation`) overriding every
     track's own, ``None`` keeps them; ``layout``: the channel layout (default: the standard one
     extended with the clip's names).
-``Keyframes.from_keys(rotations=, weights=, root_position=, root_rotation=, *, interpolation="cubic", duration=None, name=None, layout=None)``
+``Keyframes.from_keys(rotations=, weights=, root_position=, root_rotation=, *,
+interpolation="cubic", duration=None, name=None, layout=None)``
     Inline keys: each a list of ``(t, value)`` pairs; rotation values are quaternions
     ``(x, y, z, w)`` (convert Euler angles with :func:`woz_app.motion.quat.from_euler`).
-``Keyframes.from_file(src, *, loaders=None, base_dir=None, interpolation=None, layout=None, name=None)``
+``Keyframes.from_file(src, *, loaders=None, base_dir=None, interpolation=None,
+layout=None, name=None)``
     ``src``: a path, optionally with ``#clip`` (``file.glb#wave``); relative paths are
     resolved against ``base_dir``.  ``loaders``: a :class:`ClipLoaders` (or a mapping of
     suffix → loader); the default reads woz clip JSON only.  The app layer registers the
@@ -32,7 +34,7 @@ import numpy.typing as npt
 from woz_app.motion.base import Motion
 from woz_app.motion.clip import ClipData, Interpolation, Track, load_clip_json
 from woz_app.motion.errors import ClipError
-from woz_app.motion.interp import PolySampler, SlerpSampler
+from woz_app.motion.interp import ClipSampler
 from woz_app.motion.pose import BoolArray, ChannelLayout, FloatArray, Pose
 
 __all__ = ["ClipLoader", "ClipLoaders", "Keyframes"]
@@ -139,29 +141,25 @@ class Keyframes(Motion):
             clip.rotations.keys(), clip.weights.keys()
         )
         self._duration = clip.length
-        interp = self.interpolation
-        rot_items = list(clip.rotations.items())
-        if clip.root_rotation is not None:
-            rot_items.append(("", clip.root_rotation))
-
-        def is_slerp(tr: Track) -> bool:
-            return (interp or tr.interpolation) is Interpolation.LINEAR and len(tr.times) > 1
-
-        self._poly_names = [n for n, tr in rot_items if not is_slerp(tr)]
-        self._slerp_names = [n for n, tr in rot_items if is_slerp(tr)]
-        poly = [tr for _, tr in rot_items if not is_slerp(tr)]
-        slerp = [tr for _, tr in rot_items if is_slerp(tr)]
-        self._rot_poly = PolySampler(poly, normalize=True, interpolation=interp) if poly else None
-        self._rot_slerp = SlerpSampler(slerp) if slerp else None
+        self._rot_names = list(clip.rotations)
         self._w_names = list(clip.weights)
-        self._w_poly = (
-            PolySampler(list(clip.weights.values()), interpolation=interp) if clip.weights else None
+        tracks = list(clip.rotations.values())
+        has_rr = clip.root_rotation is not None
+        if clip.root_rotation is not None:
+            tracks.append(clip.root_rotation)
+        n_rot = len(tracks)
+        tracks.extend(clip.weights.values())
+        if clip.root_position is not None:
+            tracks.append(clip.root_position)
+        self._sampler = ClipSampler(
+            tracks, [k < n_rot for k in range(len(tracks))], self.interpolation
         )
-        self._rp_poly = (
-            PolySampler([clip.root_position], interpolation=interp)
-            if clip.root_position is not None
-            else None
-        )
+        self._n_rot = n_rot
+        self._n_joint_tracks = len(self._rot_names)
+        self._has_rr = has_rr
+        self._has_rp = clip.root_position is not None
+        self._w_start = 4 * n_rot
+        self._w_end = self._w_start + len(self._w_names)
         self._layout_changed()
 
     # ------------------------------------------------------------------ constructors
@@ -241,23 +239,21 @@ class Keyframes(Motion):
         self._rot_template = np.zeros((lay.n_joints, 4))
         self._rot_template[:, 3] = 1.0
         self._w_template = np.zeros(lay.n_morphs)
+        self._j_idx = np.array([lay.joint_index[n] for n in self._rot_names], dtype=np.intp)
+        self._w_idx = np.array([lay.morph_index[m] for m in self._w_names], dtype=np.intp)
+        # every joint / every morph keyed: the sampled block is the whole array, in order
+        self._j_all = bool(np.array_equal(self._j_idx, np.arange(lay.n_joints)))
+        self._w_all = bool(np.array_equal(self._w_idx, np.arange(lay.n_morphs)))
         jmask = np.zeros(lay.n_joints, dtype=bool)
         mmask = np.zeros(lay.n_morphs, dtype=bool)
-        self._poly_idx, self._poly_root = self._indices(self._poly_names)
-        self._slerp_idx, self._slerp_root = self._indices(self._slerp_names)
-        jmask[self._poly_idx] = True
-        jmask[self._slerp_idx] = True
-        self._w_idx = np.array([lay.morph_index[m] for m in self._w_names], dtype=np.intp)
+        jmask[self._j_idx] = True
         mmask[self._w_idx] = True
         jmask.setflags(write=False)
         mmask.setflags(write=False)
         self._jmask: BoolArray = jmask
         self._mmask: BoolArray = mmask
-
-    def _indices(self, names: list[str]) -> tuple[npt.NDArray[np.intp], bool]:
-        joints = [n for n in names if n]
-        idx = np.array([self.layout.joint_index[n] for n in joints], dtype=np.intp)
-        return idx, len(joints) < len(names)
+        self._any_j = bool(jmask.any())
+        self._any_m = bool(mmask.any())
 
     # ------------------------------------------------------------------ motion
     @property
@@ -267,22 +263,35 @@ class Keyframes(Motion):
 
     def sample(self, t: float) -> Pose:
         """Return the pose at clip time ``t`` (keys hold outside their range)."""
-        rot = self._rot_template.copy()
+        flat = self._sampler(t)
         root_rot: FloatArray | None = None
-        if self._rot_poly is not None:
-            vals = self._rot_poly(t)
-            if self._poly_root:
-                root_rot = vals[-1]
-                vals = vals[:-1]
-            rot[self._poly_idx] = vals
-        if self._rot_slerp is not None:
-            vals = self._rot_slerp(t)
-            if self._slerp_root:
-                root_rot = vals[-1]
-                vals = vals[:-1]
-            rot[self._slerp_idx] = vals
-        weights = self._w_template.copy()
-        if self._w_poly is not None:
-            weights[self._w_idx] = self._w_poly(t)[:, 0]
-        root_pos = self._rp_poly(t)[0] if self._rp_poly is not None else None
-        return Pose(self.layout, rot, self._jmask, weights, self._mmask, root_pos, root_rot)
+        nj = self._n_joint_tracks
+        if self._n_rot:
+            q = flat[: 4 * self._n_rot].reshape(-1, 4)
+            q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
+            if self._has_rr:
+                root_rot = q[nj]
+        if self._j_all:
+            rot = q[:nj] if nj else self._rot_template.copy()
+        else:
+            rot = self._rot_template.copy()
+            if nj:
+                rot[self._j_idx] = q[:nj]
+        if self._w_all:
+            weights = flat[self._w_start : self._w_end]
+        else:
+            weights = self._w_template.copy()
+            if self._w_idx.size:
+                weights[self._w_idx] = flat[self._w_start : self._w_end]
+        root_pos = flat[self._w_end :] if self._has_rp else None
+        return Pose(
+            self.layout,
+            rot,
+            self._jmask,
+            weights,
+            self._mmask,
+            root_pos,
+            root_rot,
+            any_joint=self._any_j,
+            any_morph=self._any_m,
+        )

@@ -18,8 +18,7 @@ Two modes, chosen at construction:
   restarted, so its random parameters are re-drawn, and the wrap cross-fades with a
   :class:`~woz_app.motion.transition.Fade`.  Time must move forward.
 
-A child of duration 0 (or one whose drawn duration is 0) plays for at least
-:data:`~woz_app.motion.transition.MIN_PERIOD` per cycle.  An unbounded child plays once.
+A child of duration 0 (a static pose) holds; an unbounded child plays once.
 """
 
 from __future__ import annotations
@@ -49,6 +48,8 @@ class Loop(Switcher):
     ) -> None:
         if count is not None and (isinstance(count, bool) or int(count) != count or count < 1):
             raise MotionError(f"Loop: count must be a positive whole number, got {count!r}")
+        if not (math.isfinite(smooth) and smooth >= 0.0):
+            raise MotionError(f"Loop: smooth must be >= 0 seconds, got {smooth}")
         super().__init__([m], smooth, accumulate_root=accumulate_root, name=name)
         self.count = None if count is None else int(count)
         self.smooth = self.blend
@@ -109,7 +110,8 @@ class Loop(Switcher):
         return super().child_time(child, t)
 
     def _cycle_of(self, t: float, period: float) -> int:
-        k = max(0, math.floor(t / period))
+        # a tolerance of 1e-9 cycles keeps t = k·period in cycle k despite rounding
+        k = max(0, math.floor(t / period + 1e-9))
         if self.count is not None:
             k = min(k, self.count - 1)
         return k
@@ -124,7 +126,7 @@ class Loop(Switcher):
         if not math.isfinite(d):
             return child.sample(t)
         k = self._cycle_of(t, period)
-        tau = t - k * period
+        tau = max(0.0, t - k * period)
         pose = child.sample(tau)
         s = d - period
         if k > 0 and s > 0.0 and tau < s:

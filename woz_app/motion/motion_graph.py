@@ -17,7 +17,10 @@ either continues in the current clip or takes one of the transitions from there:
   when at the end) until an event names a clip; then it follows the fewest-transition route
   there.
 
-In both modes an event naming a clip (its ``name``) routes the walk there.  At a clip's end
+In both modes an event naming a clip (its ``name``) routes the walk there.  With
+``accumulate_root`` (default) a clip entered by a transition continues from where the root is
+and the way it faces (heading about +Y; the height is the clip's own), so walking clips really
+travel.  At a clip's end
 with no transition to take, the walk cross-fades into the start of a clip (the routed one, or in
 random mode a random one, in event mode the same one).  Only one cross-fade runs at a time
 (no transition point is used within ``blend`` s of entering a clip), so the work per sample is
@@ -27,9 +30,10 @@ move forward; sampling earlier than the last sample restarts the walk.
 Constructor keywords (XML attributes map onto them)
 ---------------------------------------------------
 ``MotionGraph(clips, *, threshold=10.0, blend=0.3, mode="random", window=0.2, rate=20.0,
-min_gap=0.5, layout=None, name=None)``
+min_gap=0.5, accumulate_root=True, transitions=None, layout=None, name=None)``
     ``clips``: named motions (finite durations ≥ ``blend``) or ClipData; ``threshold``: degrees;
-    ``blend``, ``window``, ``min_gap``: seconds; ``rate``: Hz.
+    ``blend``, ``window``, ``min_gap``: seconds; ``rate``: Hz; ``transitions``: precomputed
+    :func:`find_transitions` of the same clips (copies of one graph share the analysis).
 """
 
 from __future__ import annotations
@@ -41,9 +45,10 @@ from dataclasses import dataclass
 from typing import ClassVar, Literal
 
 import numpy as np
+import numpy.typing as npt
 from scipy.ndimage import minimum_filter
 
-from woz_app.motion import ops
+from woz_app.motion import ops, quat
 from woz_app.motion.base import Motion, align_layouts
 from woz_app.motion.clip import ClipData
 from woz_app.motion.errors import MotionError
@@ -77,7 +82,7 @@ class Transition:
     distance: float
 
 
-def _frame_distances(ra: FloatArray, rb: FloatArray, joints: FloatArray) -> FloatArray:
+def _frame_distances(ra: FloatArray, rb: FloatArray, joints: npt.NDArray[np.intp]) -> FloatArray:
     """Mean squared joint angle (rad²) between every frame of ``ra`` and of ``rb``."""
     out = np.zeros((ra.shape[0], rb.shape[0]))
     for j in joints:
@@ -110,13 +115,12 @@ def find_transitions(
     min_gap: float = 0.5,
     blend: float = 0.3,
 ) -> list[Transition]:
-    """The transitions between ``clips`` (see the module docstring), sorted by source."""
-    layout, rots, _, jmask, _ = sample_frames(clips, rate)
-    del layout
+    """Return the transitions between ``clips`` (see the module docstring), sorted by source."""
+    _, rots, _, jmask, _ = sample_frames(clips, rate)
     joints = np.flatnonzero(jmask)
     if joints.size == 0:
         raise MotionError("MotionGraph: the clips define no joint rotations to compare")
-    half = max(0, int(round(window * rate / 2.0)))
+    half = max(0, round(window * rate / 2.0))
     limit = math.radians(threshold) ** 2
     found: list[Transition] = []
     for a, ra in enumerate(rots):
@@ -144,6 +148,51 @@ def find_transitions(
     return found
 
 
+_Placement = tuple[FloatArray, FloatArray]
+"""``(offset, heading)``: a root path moved by ``p ↦ offset + heading·p``, ``q ↦ heading·q``."""
+
+
+def _placement(old: Pose, new: Pose) -> _Placement:
+    """Return the placement putting ``new``'s root where ``old``'s is, facing its heading.
+
+    The height stays the new clip's own (the offset has no vertical part).
+    """
+    heading = quat.mul(quat.yaw(old.root_rotation), quat.conj(quat.yaw(new.root_rotation)))
+    offset = old.root_position - _rotate(heading, new.root_position)
+    offset[1] = 0.0
+    return offset, heading
+
+
+def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
+    x, y, z, w = (float(c) for c in q)
+    vx, vy, vz = (float(c) for c in v)
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return np.array(
+        (
+            vx + w * tx + (y * tz - z * ty),
+            vy + w * ty + (z * tx - x * tz),
+            vz + w * tz + (x * ty - y * tx),
+        )
+    )
+
+
+def _place(pose: Pose, placement: _Placement | None) -> Pose:
+    if placement is None or not pose.has_root:
+        return pose
+    offset, heading = placement
+    rp = pose.defined_root_position
+    rr = pose.defined_root_rotation
+    return Pose(
+        pose.layout,
+        pose.rotations,
+        pose.joint_mask,
+        pose.weights,
+        pose.morph_mask,
+        None if rp is None else offset + _rotate(heading, rp),
+        None if rr is None else quat.mul(heading, rr),
+    )
+
+
 class MotionGraph(Motion):
     """Clips joined at transition points, walked at random or by events (module docstring)."""
 
@@ -160,6 +209,8 @@ class MotionGraph(Motion):
         window: float = 0.2,
         rate: float = 20.0,
         min_gap: float = 0.5,
+        accumulate_root: bool = True,
+        transitions: Sequence[Transition] | None = None,
         layout: ChannelLayout | None = None,
         name: str | None = None,
     ) -> None:
@@ -178,6 +229,7 @@ class MotionGraph(Motion):
         self.name = name
         self.mode: GraphMode = "random" if mode == "random" else "event"
         self.blend = float(blend)
+        self.accumulate_root = bool(accumulate_root)
         self.clips: tuple[Motion, ...] = tuple(motions)
         self.layout = align_layouts(self.clips, layout)
         self.transitions = find_transitions(
@@ -232,12 +284,14 @@ class MotionGraph(Motion):
         self._offset = 0.0  # clip time at _entered
         self._entered = 0.0  # graph time the current clip was entered
         self._settled = 0.0  # clip time before which no transition is taken (fade running)
-        self._fade: tuple[int, float, float] | None = None  # (clip, clip time, graph time)
+        # (clip, clip time, graph time, root placement) of the clip fading out
+        self._fade: tuple[int, float, float, _Placement | None] | None = None
+        self._root: _Placement | None = None  # where the current clip's root path is moved
         self._target: int | None = None
         self._last_t = 0.0
 
     def handle_event(self, event: str, t: float) -> None:
-        """An event naming a clip routes the walk there."""
+        """Route the walk to the clip an event names."""
         del t
         idx = self._names.get(event)
         if idx is not None and idx != self._clip:
@@ -301,7 +355,13 @@ class MotionGraph(Motion):
 
     def _jump(self, at: float, clip: int, clip_time: float) -> None:
         old_time = self._offset + at - self._entered
-        self._fade = (self._clip, old_time, at) if self.blend > 0 else None
+        old_root = self._root
+        if self.accumulate_root:
+            old = _place(self.clips[self._clip].sample(old_time), old_root)
+            new = self.clips[clip].sample(clip_time)
+            if old.has_root and new.has_root:
+                self._root = _placement(old, new)
+        self._fade = (self._clip, old_time, at, old_root) if self.blend > 0 else None
         self._clip = clip
         self._offset = clip_time
         self._entered = at
@@ -322,12 +382,12 @@ class MotionGraph(Motion):
             self._fade = None
 
     def sample(self, t: float) -> Pose:
-        """The pose at graph time ``t`` (advances the walk up to ``t``)."""
+        """Return the pose at graph time ``t`` (advances the walk up to ``t``)."""
         self._advance(t)
-        pose = self.clips[self._clip].sample(self._offset + t - self._entered)
+        pose = _place(self.clips[self._clip].sample(self._offset + t - self._entered), self._root)
         if self._fade is not None:
-            clip, clip_time, started = self._fade
-            old = self.clips[clip].sample(clip_time + t - started)
+            clip, clip_time, started, placement = self._fade
+            old = _place(self.clips[clip].sample(clip_time + t - started), placement)
             w = ops.smoothstep((t - started) / self.blend)
             pose = ops.crossfade(old, pose, w)
         return pose

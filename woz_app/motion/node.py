@@ -60,7 +60,7 @@ class Node:
     # ------------------------------------------------------------------ randomness
     @property
     def rng(self) -> np.random.Generator:
-        """This node's generator (seeded with 0 until :meth:`bind_rng` is called)."""
+        """Return the node's generator (seeded with 0 until :meth:`bind_rng` is called)."""
         if self._rng is None:
             self._rng = np.random.default_rng(0)
         return self._rng
@@ -82,7 +82,7 @@ class Node:
         return float(value)
 
     def random_spec(self, attr: str) -> Random | None:
-        """The distribution parameter ``attr`` is drawn from, or ``None`` for a literal."""
+        """Return the distribution ``attr`` is drawn from, or ``None`` for a literal."""
         return None if self._random is None else self._random.get(attr)
 
     def bind_rng(self, rng: np.random.Generator) -> None:
@@ -105,7 +105,7 @@ class Node:
             self._params_changed()
 
     def _params_changed(self) -> None:
-        """Hook: parameters were re-drawn; recompute derived values."""
+        """Recompute derived values (hook: parameters were re-drawn)."""
 
     # ------------------------------------------------------------------ restart
     def restart(self) -> None:
@@ -122,7 +122,7 @@ class Node:
         self.on_restart()
 
     def on_restart(self) -> None:
-        """Hook: reset live state (called after the children restarted and params re-drew)."""
+        """Reset live state (hook, called after the children restarted and params re-drew)."""
 
     @property
     def random_access(self) -> bool:

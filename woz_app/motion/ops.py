@@ -28,7 +28,7 @@ __all__ = ["add", "blend", "crossfade", "multiblend", "override", "scale", "smoo
 
 
 def smoothstep(x: float) -> float:
-    """The cubic ease ``3x² − 2x³`` of ``x`` clamped to ``[0, 1]``."""
+    """Return the cubic ease ``3x² − 2x³`` of ``x`` clamped to ``[0, 1]``."""
     if x <= 0.0:
         return 0.0
     if x >= 1.0:
@@ -53,12 +53,12 @@ def _root_pos(a: FloatArray | None, b: FloatArray | None, sign: float = 1.0) -> 
 
 def add(a: Pose, b: Pose) -> Pose:
     """Layer ``b`` on ``a``: rotations ``q_a · q_b``, weights and root positions add."""
-    a_j, b_j = a.joint_mask.any(), b.joint_mask.any()
+    a_j, b_j = a.any_joint, b.any_joint
     if a_j and b_j:
         rot = quat.mul(a.rotations, b.rotations)
     else:
         rot = a.rotations if a_j or not b_j else b.rotations
-    a_m, b_m = a.morph_mask.any(), b.morph_mask.any()
+    a_m, b_m = a.any_morph, b.any_morph
     if a_m and b_m:
         w = a.weights + b.weights
     else:
@@ -73,13 +73,15 @@ def add(a: Pose, b: Pose) -> Pose:
         _or(a.morph_mask, b.morph_mask),
         _root_pos(a.defined_root_position, b.defined_root_position),
         rr,
+        any_joint=a_j or b_j,
+        any_morph=a_m or b_m,
     )
 
 
 def subtract(a: Pose, b: Pose) -> Pose:
     """Offset of ``a`` from ``b``: rotations ``q_a · q_b⁻¹``, weights and positions subtract."""
-    rot = quat.mul(a.rotations, quat.conj(b.rotations)) if b.joint_mask.any() else a.rotations
-    w = a.weights - b.weights if b.morph_mask.any() else a.weights
+    rot = quat.mul(a.rotations, quat.conj(b.rotations)) if b.any_joint else a.rotations
+    w = a.weights - b.weights if b.any_morph else a.weights
     ra, rb = a.defined_root_rotation, b.defined_root_rotation
     if rb is None:
         rr = ra
@@ -97,18 +99,18 @@ def subtract(a: Pose, b: Pose) -> Pose:
 
 
 def override(a: Pose, b: Pose) -> Pose:
-    """``a`` wins on every channel it defines; ``b`` fills the rest."""
+    """Return ``a`` on every channel it defines, filled in by ``b``."""
     am, bm = a.joint_mask, b.joint_mask
-    if am is bm or am.all() or not bm.any():
+    if am is bm or not b.any_joint or am.all():
         rot, jm = a.rotations, am
-    elif not am.any():
+    elif not a.any_joint:
         rot, jm = b.rotations, bm
     else:
         rot, jm = np.where(am[:, None], a.rotations, b.rotations), am | bm
     amm, bmm = a.morph_mask, b.morph_mask
-    if amm is bmm or amm.all() or not bmm.any():
+    if amm is bmm or not b.any_morph or amm.all():
         w, mm = a.weights, amm
-    elif not amm.any():
+    elif not a.any_morph:
         w, mm = b.weights, bmm
     else:
         w, mm = np.where(amm, a.weights, b.weights), amm | bmm
@@ -157,16 +159,16 @@ def blend(a: Pose, b: Pose, w: float) -> Pose:
         if same_root and w >= 1.0:
             return b
     am, bm = a.joint_mask, b.joint_mask
-    if not bm.any():
+    if not b.any_joint:
         rot, jm = a.rotations, am
-    elif not am.any():
+    elif not a.any_joint:
         rot, jm = b.rotations, bm
     else:
         rot, jm = _mix_rot(a.rotations, am, b.rotations, bm, w), _or(am, bm)
     amm, bmm = a.morph_mask, b.morph_mask
-    if not bmm.any():
+    if not b.any_morph:
         wt, mm = a.weights, amm
-    elif not amm.any():
+    elif not a.any_morph:
         wt, mm = b.weights, bmm
     else:
         wt, mm = _mix_w(a.weights, amm, b.weights, bmm, w), _or(amm, bmm)
@@ -205,6 +207,10 @@ def crossfade(a: Pose, b: Pose, w: float) -> Pose:
     )
 
 
+def _same(a: BoolArray, b: BoolArray) -> bool:
+    return a is b or bool(np.array_equal(a, b))
+
+
 def multiblend(poses: list[Pose], weights: FloatArray) -> Pose:
     """Normalised weighted blend of ``poses`` (weights ``(k,)``, negatives count as 0).
 
@@ -217,43 +223,65 @@ def multiblend(poses: list[Pose], weights: FloatArray) -> Pose:
     if not wts.sum() > 0.0:
         wts = np.ones(k)
     first = poses[0]
-    jm = np.stack([p.joint_mask for p in poses])
-    mm = np.stack([p.morph_mask for p in poses])
-    rots = np.stack([p.rotations for p in poses])
-    wj = wts[:, None] * jm
-    sj = wj.sum(axis=0)
-    wj /= np.where(sj > 0.0, sj, 1.0)
-    ref = rots[np.argmax(wj, axis=0), np.arange(rots.shape[1])]
-    signs = np.where(np.einsum("knj,nj->kn", rots, ref) < 0.0, -1.0, 1.0)
-    rot = quat.normalize(np.einsum("kn,knj->nj", wj * signs, rots))
-    undefined = sj <= 0.0
-    if undefined.any():
-        rot[undefined] = quat.IDENTITY
-    wm = wts[:, None] * mm
-    sm = wm.sum(axis=0)
-    wm /= np.where(sm > 0.0, sm, 1.0)
-    wt = np.einsum("km,km->m", wm, np.stack([p.weights for p in poses]))
+    wsum = float(wts.sum())
+    same_j = all(_same(p.joint_mask, first.joint_mask) for p in poses)
+    same_m = all(_same(p.morph_mask, first.morph_mask) for p in poses)
+    if same_j:
+        # one channel set (the common case): scalar weights, no per-channel normalisation
+        heavy = poses[int(np.argmax(wts))].rotations
+        acc = np.zeros_like(heavy)
+        for w, p in zip(wts.tolist(), poses, strict=True):
+            if w > 0.0:
+                acc += (np.copysign(w, np.einsum("ij,ij->i", p.rotations, heavy)))[:, None] * (
+                    p.rotations
+                )
+        rot = quat.normalize(acc)
+        jmask = first.joint_mask
+    else:
+        jm = np.stack([p.joint_mask for p in poses])
+        rots = np.stack([p.rotations for p in poses])
+        wj = wts[:, None] * jm
+        sj = wj.sum(axis=0)
+        wj /= np.where(sj > 0.0, sj, 1.0)
+        ref = rots[np.argmax(wj, axis=0), np.arange(rots.shape[1])]
+        signs = np.where(np.einsum("knj,nj->kn", rots, ref) < 0.0, -1.0, 1.0)
+        rot = quat.normalize(np.einsum("kn,knj->nj", wj * signs, rots))
+        undefined = sj <= 0.0
+        if undefined.any():
+            rot[undefined] = quat.IDENTITY
+        jmask = np.asarray(jm.any(axis=0))
+    if same_m:
+        wt = np.sum([(w / wsum) * p.weights for w, p in zip(wts.tolist(), poses, strict=True)], 0)
+        mmask = first.morph_mask
+    else:
+        mm = np.stack([p.morph_mask for p in poses])
+        wm = wts[:, None] * mm
+        sm = wm.sum(axis=0)
+        wm /= np.where(sm > 0.0, sm, 1.0)
+        wt = np.einsum("km,km->m", wm, np.stack([p.weights for p in poses]))
+        mmask = np.asarray(mm.any(axis=0))
     rp: FloatArray | None = None
-    rp_def = [(float(w), p.root_position) for w, p in zip(wts, poses) if p.has_root_position]
+    pairs = list(zip(wts.tolist(), poses, strict=True))
+    rp_def = [(w, p.root_position) for w, p in pairs if p.has_root_position]
     if rp_def:
         tot = sum(w for w, _ in rp_def)
         if not tot > 0.0:
             rp_def, tot = [(1.0, x) for _, x in rp_def], float(len(rp_def))
         rp = np.sum([w * x for w, x in rp_def], axis=0) / tot
     rr: FloatArray | None = None
-    rr_def = [(float(w), p.root_rotation) for w, p in zip(wts, poses) if p.has_root_rotation]
+    rr_def = [(w, p.root_rotation) for w, p in pairs if p.has_root_rotation]
     if rr_def:
         heavy = max(rr_def, key=lambda e: e[0])[1]
         acc = np.sum([(w + 1e-12) * quat.align(x, heavy) for w, x in rr_def], axis=0)
         rr = quat.normalize(acc)
-    return Pose(first.layout, rot, jm.any(axis=0), wt, mm.any(axis=0), rp, rr)
+    return Pose(first.layout, rot, jmask, wt, mmask, rp, rr)
 
 
 def scale(p: Pose, factor: float) -> Pose:
     """Rotation angles × ``factor`` (quaternion power); weights and root position × ``factor``."""
     if factor == 1.0:
         return p
-    rot = quat.power(p.rotations, factor) if p.joint_mask.any() else p.rotations
+    rot = quat.power(p.rotations, factor) if p.any_joint else p.rotations
     rp = p.defined_root_position
     rr = p.defined_root_rotation
     return Pose(

@@ -16,8 +16,9 @@ Constructor keywords (XML attributes map onto them)
     this fraction of the variance (``0 < variance <= 1``; default 0.95 when neither is given).
 ``PCA(model, weights=(), *, duration=None, layout=None, name=None)``
     ``weights``: numbers or signals, one per component (missing ones are 0, extra ones an
-    error).  ``duration``: default the longest weight signal's (``inf`` when every weight is a
-    constant).  Random access when the weight signals are.
+    error), or a single vector signal (extra components ignored).  ``duration``: default
+    the longest weight signal's (``inf`` when every weight is a constant).  Random access
+    when the weight signals are.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from woz_app.motion import quat
 from woz_app.motion.base import Motion
@@ -38,6 +40,8 @@ from woz_app.motion.pose import BoolArray, ChannelLayout, FloatArray, Pose
 from woz_app.motion.signals import Signal, SignalLike, as_signal
 
 __all__ = ["PCA", "PCAModel", "karcher_mean", "sample_frames"]
+
+IndexArray = npt.NDArray[np.intp]
 
 
 def karcher_mean(q: FloatArray, iterations: int = 16, tol: float = 1e-10) -> FloatArray:
@@ -78,7 +82,7 @@ def sample_frames(
     for m in motions:
         if not math.isfinite(m.duration):
             raise MotionError(f"{m!r}: clips for analysis need a finite duration")
-        n = max(2, int(math.floor(m.duration * rate + 1e-9)) + 1)
+        n = max(2, math.floor(m.duration * rate + 1e-9) + 1)
         times = np.linspace(0.0, m.duration, n)
         r = np.empty((n, layout.n_joints, 4))
         w = np.empty((n, layout.n_morphs))
@@ -120,8 +124,8 @@ class PCAModel:
     """
 
     layout: ChannelLayout
-    joints: FloatArray
-    morphs: FloatArray
+    joints: IndexArray
+    morphs: IndexArray
     mean_rotations: FloatArray
     mean: FloatArray
     components: FloatArray
@@ -143,8 +147,8 @@ class PCAModel:
         if variance is not None and not 0.0 < variance <= 1.0:
             raise MotionError(f"PCA: variance must be in (0, 1], got {variance}")
         layout, rots, wts, jmask, mmask = sample_frames(_as_motions(clips), rate)
-        joints = np.flatnonzero(jmask)
-        morphs = np.flatnonzero(mmask)
+        joints: IndexArray = np.flatnonzero(jmask).astype(np.intp)
+        morphs: IndexArray = np.flatnonzero(mmask).astype(np.intp)
         if joints.size == 0 and morphs.size == 0:
             raise MotionError("PCA: the clips define no joints or morphs")
         all_rot = np.concatenate(rots)[:, joints]  # (F, J, 4)
@@ -197,7 +201,7 @@ class PCAModel:
         return out
 
     def reconstruct(self, weights: FloatArray, layout: ChannelLayout | None = None) -> Pose:
-        """The pose of component ``weights`` (``(k,)``, standard deviations) on ``layout``."""
+        """Return the pose of component ``weights`` (``(k,)``, in σ) on ``layout``."""
         lay = layout or self.layout
         x = self.mean + (weights * self.stddev) @ self.components
         nj = len(self.joints)
@@ -215,7 +219,7 @@ class PCAModel:
         mmask[midx] = True
         return Pose(lay, rot, jmask, w, mmask)
 
-    def _indices(self, layout: ChannelLayout, kind: str) -> FloatArray:
+    def _indices(self, layout: ChannelLayout, kind: str) -> IndexArray:
         if layout is self.layout:
             return self.joints if kind == "joints" else self.morphs
         if kind == "joints":
@@ -233,7 +237,8 @@ class PCA(Motion):
     model
         The analysis (:meth:`PCAModel.fit`).
     weights
-        Numbers, distributions or signals, one per component (fewer: the rest are 0).
+        Numbers, distributions or signals, one per component (fewer: the rest are 0), or one
+        vector signal whose components are the weights.
     duration
         Seconds; default the longest weight signal's, ``inf`` when all are constants.
     layout
@@ -245,12 +250,16 @@ class PCA(Motion):
     def __init__(
         self,
         model: PCAModel,
-        weights: Sequence[SignalLike | Random] = (),
+        weights: Sequence[SignalLike | Random] | Signal = (),
         *,
         duration: float | None = None,
         layout: ChannelLayout | None = None,
         name: str | None = None,
     ) -> None:
+        self._vector: Signal | None = None
+        if isinstance(weights, Signal):
+            self._vector = weights
+            weights = ()
         if len(weights) > model.n_components:
             raise MotionError(
                 f"PCA: {len(weights)} weights given but the analysis kept "
@@ -261,7 +270,7 @@ class PCA(Motion):
         self.layout = (layout or model.layout).union(model.layout)
         self.weights: tuple[Signal, ...] = tuple(as_signal(w) for w in weights)
         if duration is None:
-            finite = [s.duration for s in self.weights if s.constant is None]
+            finite = [s.duration for s in self.signals if s.constant is None]
             duration = max(finite) if finite else math.inf
         if not duration >= 0:
             raise MotionError(f"PCA: duration must be >= 0, got {duration}")
@@ -271,7 +280,7 @@ class PCA(Motion):
     @property
     def signals(self) -> Sequence[Signal]:
         """The weight signals."""
-        return self.weights
+        return self.weights if self._vector is None else (self._vector,)
 
     @property
     def duration(self) -> float:
@@ -279,8 +288,12 @@ class PCA(Motion):
         return self._duration
 
     def sample(self, t: float) -> Pose:
-        """The pose of the weights at ``t``."""
+        """Return the pose of the weights at ``t``."""
         w = self._w.copy()
+        if self._vector is not None:
+            v = np.asarray(self._vector.sample(t), dtype=np.float64).reshape(-1)
+            n = min(v.size, w.size)
+            w[:n] = v[:n]
         for i, s in enumerate(self.weights):
             w[i] = s.value(t)
         return self.model.reconstruct(w, self.layout)

@@ -20,6 +20,7 @@ not just create, and the arrays handed out by accessors must not be modified by 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from typing import Final
 
@@ -29,7 +30,7 @@ import numpy.typing as npt
 from woz_app.motion.errors import MotionError
 from woz_app.motion.names import EXPRESSION_PRESETS, HUMANOID_BONES
 
-__all__ = ["IDENTITY_QUAT", "ChannelLayout", "FloatArray", "Pose", "BoolArray"]
+__all__ = ["IDENTITY_QUAT", "BoolArray", "ChannelLayout", "FloatArray", "Pose"]
 
 FloatArray = npt.NDArray[np.float64]
 """A float64 array; shapes are stated where it is used."""
@@ -60,7 +61,7 @@ class ChannelLayout:
         Morph/expression names in index order; duplicates are an error.
     """
 
-    __slots__ = ("_hash", "joint_index", "joints", "morph_index", "morphs")
+    __slots__ = ("_hash", "_maps", "joint_index", "joints", "morph_index", "morphs")
 
     def __init__(self, joints: Iterable[str], morphs: Iterable[str]) -> None:
         self.joints: tuple[str, ...] = tuple(joints)
@@ -72,6 +73,16 @@ class ChannelLayout:
         if len(self.morph_index) != len(self.morphs):
             raise MotionError("ChannelLayout: duplicate morph names")
         self._hash = hash((self.joints, self.morphs))
+        self._maps: dict[ChannelLayout, _LayoutMap] = {}
+
+    def map_from(self, source: ChannelLayout) -> _LayoutMap:
+        """Index arrays that re-index poses on ``source`` onto this layout (cached)."""
+        m = self._maps.get(source)
+        if m is None:
+            m = _LayoutMap(source, self)
+            if len(self._maps) < 64:
+                self._maps[source] = m
+        return m
 
     @classmethod
     def standard(cls) -> ChannelLayout:
@@ -116,6 +127,24 @@ class ChannelLayout:
         return f"ChannelLayout({self.n_joints} joints, {self.n_morphs} morphs)"
 
 
+class _LayoutMap:
+    """Where each channel of a source layout lives in a target layout."""
+
+    __slots__ = ("j_dst", "j_missing", "j_src", "m_dst", "m_missing", "m_src")
+
+    def __init__(self, src: ChannelLayout, dst: ChannelLayout) -> None:
+        js = [(i, dst.joint_index[n]) for i, n in enumerate(src.joints) if n in dst.joint_index]
+        ms = [(i, dst.morph_index[n]) for i, n in enumerate(src.morphs) if n in dst.morph_index]
+        self.j_src = np.array([a for a, _ in js], dtype=np.intp)
+        self.j_dst = np.array([b for _, b in js], dtype=np.intp)
+        self.m_src = np.array([a for a, _ in ms], dtype=np.intp)
+        self.m_dst = np.array([b for _, b in ms], dtype=np.intp)
+        self.j_missing = np.ones(src.n_joints, dtype=bool)
+        self.j_missing[self.j_src] = False
+        self.m_missing = np.ones(src.n_morphs, dtype=bool)
+        self.m_missing[self.m_src] = False
+
+
 _STANDARD: Final = ChannelLayout(HUMANOID_BONES, EXPRESSION_PRESETS)
 
 
@@ -142,9 +171,16 @@ class Pose:
         ``(3,)`` metres in scene space, or ``None`` if the pose does not define it.
     root_rotation
         ``(4,)`` unit quaternion, or ``None`` if the pose does not define it.
+    any_joint, any_morph
+        Optional precomputed ``joint_mask.any()`` / ``morph_mask.any()`` (a speed hint).
+
+    Channels a pose does not define hold the neutral value (identity rotation, weight 0);
+    the motion model keeps this invariant so that composition needs no masking.
     """
 
     __slots__ = (
+        "_any_j",
+        "_any_m",
         "_root_position",
         "_root_rotation",
         "joint_mask",
@@ -163,6 +199,9 @@ class Pose:
         morph_mask: BoolArray,
         root_position: FloatArray | None = None,
         root_rotation: FloatArray | None = None,
+        *,
+        any_joint: bool | None = None,
+        any_morph: bool | None = None,
     ) -> None:
         self.layout = layout
         self.rotations = rotations
@@ -171,6 +210,8 @@ class Pose:
         self.morph_mask = morph_mask
         self._root_position = root_position
         self._root_rotation = root_rotation
+        self._any_j = any_joint
+        self._any_m = any_morph
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -239,6 +280,23 @@ class Pose:
             pose._root_rotation = _unit(root_rotation, "root_rotation")
         return pose
 
+    # ------------------------------------------------------------------ fast flags
+    @property
+    def any_joint(self) -> bool:
+        """Whether the pose defines at least one joint (cached)."""
+        v = self._any_j
+        if v is None:
+            v = self._any_j = bool(self.joint_mask.any())
+        return v
+
+    @property
+    def any_morph(self) -> bool:
+        """Whether the pose defines at least one morph (cached)."""
+        v = self._any_m
+        if v is None:
+            v = self._any_m = bool(self.morph_mask.any())
+        return v
+
     # ------------------------------------------------------------------ public accessors
     @property
     def root_position(self) -> FloatArray:
@@ -280,7 +338,8 @@ class Pose:
         i = self.layout.joint_index.get(joint)
         if i is None or not self.joint_mask[i]:
             return IDENTITY_QUAT
-        return self.rotations[i]
+        row: FloatArray = self.rotations[i]
+        return row
 
     def weight(self, morph: str) -> float:
         """Return the weight of ``morph``; 0.0 if undefined."""
@@ -309,21 +368,20 @@ class Pose:
         """
         if layout is self.layout or layout == self.layout:
             return self
+        m = layout.map_from(self.layout)
+        bad_j = self.joint_mask & m.j_missing
+        if bad_j.any():
+            name = self.layout.joints[int(np.flatnonzero(bad_j)[0])]
+            raise MotionError(f"joint '{name}' is not in the target layout")
+        bad_m = self.morph_mask & m.m_missing
+        if bad_m.any():
+            name = self.layout.morphs[int(np.flatnonzero(bad_m)[0])]
+            raise MotionError(f"morph '{name}' is not in the target layout")
         out = Pose.empty(layout)
-        for src_i in np.flatnonzero(self.joint_mask):
-            name = self.layout.joints[src_i]
-            dst_i = layout.joint_index.get(name)
-            if dst_i is None:
-                raise MotionError(f"joint '{name}' is not in the target layout")
-            out.rotations[dst_i] = self.rotations[src_i]
-            out.joint_mask[dst_i] = True
-        for src_i in np.flatnonzero(self.morph_mask):
-            name = self.layout.morphs[src_i]
-            dst_i = layout.morph_index.get(name)
-            if dst_i is None:
-                raise MotionError(f"morph '{name}' is not in the target layout")
-            out.weights[dst_i] = self.weights[src_i]
-            out.morph_mask[dst_i] = True
+        out.rotations[m.j_dst] = self.rotations[m.j_src]
+        out.joint_mask[m.j_dst] = self.joint_mask[m.j_src]
+        out.weights[m.m_dst] = self.weights[m.m_src]
+        out.morph_mask[m.m_dst] = self.morph_mask[m.m_src]
         out._root_position = self._root_position
         out._root_rotation = self._root_rotation
         return out
@@ -354,7 +412,7 @@ def _unit(q: npt.ArrayLike, what: str) -> FloatArray:
     arr = np.asarray(q, dtype=np.float64).reshape(-1)
     if arr.shape != (4,):
         raise MotionError(f"{what} must be a quaternion (x, y, z, w), got shape {arr.shape}")
-    norm = float(np.linalg.norm(arr))
+    norm = math.sqrt(float(np.dot(arr, arr)))
     if not np.isfinite(norm) or norm < 1e-12:
         raise MotionError(f"{what} is not a valid rotation: {arr.tolist()}")
     out: FloatArray = arr / norm

@@ -25,7 +25,7 @@ from woz_app.motion.params import Number, Random
 from woz_app.motion.pose import ChannelLayout, Pose
 from woz_app.motion.signals import Signal, SignalLike, SignalValue, as_signal
 
-__all__ = ["ProceduralFn", "Procedural", "Zero"]
+__all__ = ["Procedural", "ProceduralFn", "Zero"]
 
 ProceduralFn = Callable[[float, Mapping[str, SignalValue]], Pose]
 """``fn(t, input_values) -> Pose``."""

@@ -60,12 +60,24 @@ def identity(n: int) -> FloatArray:
 
 def mul(a: FloatArray, b: FloatArray) -> FloatArray:
     """Hamilton product ``a·b`` of ``(n, 4)`` (or broadcastable ``(4,)``) quaternions."""
+    if a.ndim == 2 and b.ndim == 2 and a.shape == b.shape:
+        out: FloatArray = np.matmul(a[:, _IDX] * _SIGN, b[:, :, None])[:, :, 0]
+        return out
     if a.ndim == 1 and b.ndim == 1:
-        return mul(a[None], b[None])[0]
+        ax, ay, az, aw = a.tolist()
+        bx, by, bz, bw = b.tolist()
+        return np.array(
+            [
+                aw * bx + ax * bw + ay * bz - az * by,
+                aw * by - ax * bz + ay * bw + az * bx,
+                aw * bz + ax * by - ay * bx + az * bw,
+                aw * bw - ax * bx - ay * by - az * bz,
+            ]
+        )
     a2 = np.broadcast_to(a, np.broadcast_shapes(a.shape, b.shape))
     b2 = np.broadcast_to(b, a2.shape)
-    out: FloatArray = np.matmul(a2[:, _IDX] * _SIGN, b2[:, :, None])[:, :, 0]
-    return out
+    res: FloatArray = np.matmul(a2[:, _IDX] * _SIGN, b2[:, :, None])[:, :, 0]
+    return res
 
 
 def conj(q: FloatArray) -> FloatArray:
@@ -75,17 +87,19 @@ def conj(q: FloatArray) -> FloatArray:
 
 
 def dot(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Row-wise 4D dot products ``(n,)``."""
-    if a.ndim == 1:
-        return np.asarray(np.dot(a, b))
-    out: FloatArray = np.einsum("ij,ij->i", a, b)
-    return out
+    """Row-wise 4D dot products ``(n,)`` (``a`` and ``b`` broadcast)."""
+    if a.ndim == 2 and b.ndim == 2:
+        out: FloatArray = np.einsum("ij,ij->i", a, b)
+        return out
+    res: FloatArray = np.asarray(np.sum(a * b, axis=-1))
+    return res
 
 
 def normalize(q: FloatArray) -> FloatArray:
     """Scale each row to unit length (a zero row becomes the identity)."""
     if q.ndim == 1:
-        return normalize(q[None])[0]
+        one: FloatArray = normalize(q[None])[0]
+        return one
     n = np.sqrt(np.einsum("ij,ij->i", q, q))
     bad = n < _EPS
     if bad.any():
@@ -108,28 +122,26 @@ def align(q: FloatArray, ref: FloatArray) -> FloatArray:
 def log(q: FloatArray) -> FloatArray:
     """Rotation vectors ``(n, 3)`` (axis × angle in radians, angle in ``[0, π]``)."""
     if q.ndim == 1:
-        return log(q[None])[0]
+        one: FloatArray = log(q[None])[0]
+        return one
     w = q[:, 3]
-    v = np.where((w < 0)[:, None], -q[:, :3], q[:, :3])
-    aw = np.abs(w)
+    v = q[:, :3] * np.copysign(1.0, w)[:, None]
     s = np.sqrt(np.einsum("ij,ij->i", v, v))
-    half = np.arctan2(s, aw)
-    # angle / sin(half) = 2 * half / s, with the limit 2 / aw as s -> 0
-    small = s < 1e-8
-    k = np.where(small, 2.0 / np.maximum(aw, _EPS), 2.0 * half / np.where(small, 1.0, s))
+    # angle / |v| = 2·atan2(|v|, |w|) / |v|; the floor only matters for |v| = 0 (then v = 0)
+    k = 2.0 * np.arctan2(s, np.abs(w)) / np.maximum(s, 1e-300)
     out: FloatArray = v * k[:, None]
     return out
 
 
 def exp(r: FloatArray) -> FloatArray:
-    """Unit quaternions from rotation vectors ``(n, 3)``."""
+    """Return unit quaternions from rotation vectors ``(n, 3)``."""
     if r.ndim == 1:
-        return exp(r[None])[0]
+        one: FloatArray = exp(r[None])[0]
+        return one
     theta = np.sqrt(np.einsum("ij,ij->i", r, r))
     half = 0.5 * theta
-    small = theta < 1e-8
-    # sin(half) / theta, with the limit 0.5 - theta^2 / 48
-    k = np.where(small, 0.5 - theta * theta / 48.0, np.sin(half) / np.where(small, 1.0, theta))
+    # sin(θ/2) / θ; the floor only matters for θ = 0 (then r = 0)
+    k = np.sin(half) / np.maximum(theta, 1e-300)
     out = np.empty((r.shape[0], 4))
     out[:, :3] = r * k[:, None]
     out[:, 3] = np.cos(half)
@@ -139,10 +151,11 @@ def exp(r: FloatArray) -> FloatArray:
 def power(q: FloatArray, s: float | FloatArray) -> FloatArray:
     """``q`` raised to the power ``s``: the same axis, the angle scaled by ``s``."""
     if q.ndim == 1:
-        return power(q[None], s)[0]
+        one: FloatArray = power(q[None], s)[0]
+        return one
     r = log(q)
     if np.ndim(s) == 0:
-        return exp(r * float(s))  # type: ignore[arg-type]
+        return exp(r * float(s))
     return exp(r * np.asarray(s, dtype=np.float64)[:, None])
 
 
@@ -159,28 +172,25 @@ def slerp(a: FloatArray, b: FloatArray, w: float | FloatArray) -> FloatArray:
     ``w`` is a scalar or ``(n,)``.  Nearly equal rows fall back to normalised lerp.
     """
     if a.ndim == 1:
-        return slerp(a[None], b[None], w)[0]
+        one: FloatArray = slerp(a[None], b[None], w)[0]
+        return one
     d = np.einsum("ij,ij->i", a, b)
-    neg = d < 0
-    d = np.abs(d)
-    theta = np.arccos(np.minimum(d, 1.0))
-    st = np.sin(theta)
-    small = st < 1e-6
-    st_safe = np.where(small, 1.0, st)
+    sign = np.copysign(1.0, d)
+    # θ is kept >= 1e-9 so that sin(wθ)/sin θ → w for (nearly) equal rows, without a branch
+    theta = np.maximum(np.arccos(np.minimum(np.abs(d), 1.0)), 1e-9)
+    inv = 1.0 / np.sin(theta)
     wa = np.asarray(w, dtype=np.float64)
-    w0 = np.where(small, 1.0 - wa, np.sin((1.0 - wa) * theta) / st_safe)
-    w1 = np.where(small, wa, np.sin(wa * theta) / st_safe)
-    w1 = np.where(neg, -w1, w1)
+    w0 = np.sin((1.0 - wa) * theta) * inv
+    w1 = np.sin(wa * theta) * (inv * sign)
     out: FloatArray = a * w0[:, None] + b * w1[:, None]
-    if small.any():
-        out = normalize(out)
     return out
 
 
 def nlerp(a: FloatArray, b: FloatArray, w: float | FloatArray) -> FloatArray:
     """Normalised linear interpolation on the shorter arc (cheaper than :func:`slerp`)."""
     if a.ndim == 1:
-        return nlerp(a[None], b[None], w)[0]
+        one: FloatArray = nlerp(a[None], b[None], w)[0]
+        return one
     d = np.einsum("ij,ij->i", a, b)
     wa = np.asarray(w, dtype=np.float64)
     w1 = np.where(d < 0, -wa, wa)
@@ -189,9 +199,10 @@ def nlerp(a: FloatArray, b: FloatArray, w: float | FloatArray) -> FloatArray:
 
 
 def yaw(q: FloatArray) -> FloatArray:
-    """The heading part of ``q``: the rotation about +Y closest to it (``(4,)`` or ``(n, 4)``)."""
+    """Return the heading part of ``q``: the rotation about +Y closest to it."""
     if q.ndim == 1:
-        return yaw(q[None])[0]
+        one: FloatArray = yaw(q[None])[0]
+        return one
     out = np.zeros_like(q)
     out[:, 1] = q[:, 1]
     out[:, 3] = q[:, 3]

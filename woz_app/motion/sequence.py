@@ -50,7 +50,7 @@ class Sequence(Motion):
         self._children: tuple[Motion, ...] = tuple(children)
         self.blend = float(blend)
         self.name = name
-        self.layout = align_layouts(self._children)
+        self.layout = align_layouts(self._children, parent=self)
         self._plan()
 
     def _plan(self) -> None:

@@ -179,8 +179,8 @@ class Curve(Signal):
         self._c1: list[tuple[float, float, float, float]] = [
             (float(c[0, 0]), float(c[0, 1]), float(c[0, 2]), float(c[0, 3])) for c in coeffs
         ]
-        self._lo = self._starts[0]
-        self._hi = self._starts[-1]
+        self._lo: float = self._starts[0]
+        self._hi: float = self._starts[-1]
 
     @property
     def duration(self) -> float:

@@ -1,5 +1,7 @@
-"""Single-child transforms: time (:class:`TimeScale`, :class:`TimeWarp`, :class:`TimeOffset`,
-:class:`SubMotion`), space (:class:`Scale`, :class:`Reposition`) and channels (:class:`Mask`).
+"""Single-child transforms of time, space and channels.
+
+Time: :class:`TimeScale`, :class:`TimeWarp`, :class:`TimeOffset`, :class:`SubMotion`;
+space: :class:`Scale`, :class:`Reposition`; channels: :class:`Mask`.
 
 All are random access when their child (and signal) is, and pass events on at the time the
 child is sampled at.  ``Loop`` is in :mod:`woz_app.motion.loop`.
@@ -41,7 +43,7 @@ from woz_app.motion import ops, quat
 from woz_app.motion.base import Motion
 from woz_app.motion.errors import MotionError
 from woz_app.motion.params import Number, Random
-from woz_app.motion.pose import BoolArray, ChannelLayout, FloatArray, Pose
+from woz_app.motion.pose import BoolArray, FloatArray, Pose
 from woz_app.motion.signals import Signal, SignalLike, as_signal
 
 __all__ = ["Mask", "Reposition", "Scale", "SubMotion", "TimeOffset", "TimeScale", "TimeWarp"]
@@ -56,6 +58,7 @@ class _Filter(Motion):
         self.child = child
         self.name = name
         self.layout = child.layout
+        child.adopt(self)
 
     @property
     def children(self) -> Sequence[Motion]:
@@ -215,12 +218,12 @@ class Mask(_Filter):
         *,
         name: str | None = None,
     ) -> None:
-        super().__init__(m, name)
         self.joints: tuple[str, ...] = tuple(dict.fromkeys(joints))
         self.morphs: tuple[str, ...] = tuple(dict.fromkeys(morphs))
         self.root = bool(root)
         self.exclude = bool(exclude)
         self.keep_root = self.root != self.exclude
+        super().__init__(m, name)
         layout = m.layout.extended(self.joints, self.morphs)
         self.layout = layout
         m.set_layout(layout)
@@ -277,10 +280,17 @@ class Mask(_Filter):
 
 def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
     """Rotate vector ``v`` (3,) by unit quaternion ``q`` (4,)."""
-    u = q[:3]
-    w = float(q[3])
-    t = 2.0 * np.cross(u, v)
-    out: FloatArray = v + w * t + np.cross(u, t)
+    # v + 2w(u × v) + 2u × (u × v), in scalar arithmetic (np.cross costs ~10 µs on (3,))
+    x, y, z, w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    out: FloatArray = np.array(
+        (
+            vx + w * tx + (y * tz - z * ty),
+            vy + w * ty + (z * tx - x * tz),
+            vz + w * tz + (x * ty - y * tx),
+        )
+    )
     return out
 
 

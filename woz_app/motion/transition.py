@@ -123,7 +123,7 @@ class Fade:
             self._root_omega = _clamp_rows(quat.log(rel)[None] / dt, MAX_ANGULAR_SPEED)[0]
 
     def source(self, t: float) -> Pose:
-        """The extrapolated outgoing pose at time ``t`` (the captured one at the start)."""
+        """Return the extrapolated outgoing pose at time ``t`` (the captured one at the start)."""
         src = self._source
         assert src is not None
         tau = min(max(t - self.start, 0.0), self.window)
@@ -172,8 +172,10 @@ class Switcher(Motion):
     children
         The child motions (aligned on one layout).
     blend
-        Fade length in seconds (0: hard switches).  A switch into a child of duration ``d``
-        fades over ``min(blend, d / 2)``.
+        Fade length in seconds (0: hard switches).  A switch into a child of duration
+        ``d > 0`` fades over ``min(blend, d / 2)``; into a static (``d = 0``) or unbounded
+        child over ``blend``.  An automatic switch at a child's end starts that long before
+        the end.
     accumulate_root
         Wrap each child in :class:`~woz_app.motion.transforms.Reposition` and start it from
         the root position and heading at the switch.
@@ -205,9 +207,12 @@ class Switcher(Motion):
         self._slots: tuple[Motion, ...] = tuple(
             Reposition(c) if accumulate_root else c for c in children
         )
+        for slot in self._slots:
+            slot.adopt(self)
         self._fade = Fade()
         self._index = 0
         self._start = 0.0
+        self._end: float | None = None  # cached _end_time(), reset at every switch/restart
         self._last: tuple[float, Pose] | None = None
 
     # ------------------------------------------------------------------ hooks
@@ -239,21 +244,25 @@ class Switcher(Motion):
         """Back to the initial child at local time 0, no fade."""
         self._index = self.initial_index()
         self._start = 0.0
+        self._end = None
         self._fade.active = False
         self._last = None
 
     def child_time(self, child: Motion, t: float) -> float:
-        """The active child runs from its start; others receive the owner's time."""
+        """Map to the active child's time since its start; others get the owner's time."""
         return t - self._start if child is self._slots[self._index] else t
 
     def _window(self, incoming: Motion) -> float:
         d = incoming.duration
-        return min(self.blend, 0.5 * d) if math.isfinite(d) else self.blend
+        return min(self.blend, 0.5 * d) if math.isfinite(d) and d > 0.0 else self.blend
 
     def _end_time(self) -> float:
-        """When the active child's automatic switch starts (``inf`` if never)."""
+        """When the active child's automatic switch starts (``inf`` if never).
+
+        Children of zero or unbounded duration never end (a static pose holds).
+        """
         d = self._slots[self._index].duration
-        if not math.isfinite(d):
+        if not (math.isfinite(d) and d > 0.0):
             return math.inf
         nxt = self.next_index()
         if nxt is None:
@@ -287,17 +296,22 @@ class Switcher(Motion):
             self._fade.active = False
         self._last = (t, src)
         self._switched(index)
+        self._end = None
 
     def _switched(self, index: int) -> None:
-        """Hook: a switch into ``index`` happened."""
+        """React to a switch into ``index`` (hook)."""
 
     def sample(self, t: float) -> Pose:
         """Return the output at ``t``, performing the automatic switches due by then."""
+        end = self._end
+        if end is None:
+            end = self._end = self._end_time()
         guard = 0
-        while t >= self._end_time() and guard < 10_000:
+        while t >= end and guard < 10_000:
             nxt = self.next_index()
             assert nxt is not None
-            self.switch(self._end_time(), nxt)
+            self.switch(end, nxt)
+            end = self._end = self._end_time()
             guard += 1
         out = self._compose(t)
         if self._last is None or t > self._last[0]:

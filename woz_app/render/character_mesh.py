@@ -14,6 +14,11 @@ frame, overwrites the primitive's existing vertex buffer in place:
 * before the first upload (no buffer yet) the arrays are put on the primitive instead, so the
   first frame is uploaded with the current pose.
 
+Materials: base colour factor and texture (glTF UVs flipped to GL's bottom-left origin), metallic
+and roughness, emissive, double-sided; ``KHR_materials_unlit`` as rough non-metal.  pyrender has
+no alpha test, so a ``MASK`` material's cutoff is baked into its texture alpha (0 or 255) and
+drawn as ``BLEND``.
+
 Vertices come out of the deformer in character space (VRM 0.x already turned to face +Z), so the
 drawable's nodes are identity; the scene's character root applies the pose's root channels.
 """
@@ -67,6 +72,11 @@ def _texture(material: Material) -> pyrender.Texture | None:
     except (OSError, ValueError) as exc:
         _log.warning("texture %s not decoded: %s", tex.name, exc)
         return None
+    if material.alpha_mode == "MASK":
+        # pyrender's shader has no alpha test: bake the cutoff into the texture (drawn as BLEND)
+        alpha = rgba[..., 3].astype(np.float32) / 255.0 * material.base_color_factor[3]
+        rgba = rgba.copy()
+        rgba[..., 3] = np.where(alpha >= material.alpha_cutoff, 255, 0).astype(np.uint8)
     sampler = pyrender.Sampler(magFilter=0x2601, minFilter=0x2703)  # LINEAR, LINEAR_MIPMAP_LINEAR
     return pyrender.Texture(source=rgba, source_channels="RGBA", sampler=sampler)
 
@@ -77,14 +87,22 @@ def _material(material: Material | None, with_uvs: bool) -> pyrender.MetallicRou
             baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.0, roughnessFactor=0.8
         )
     texture = _texture(material) if with_uvs else None
+    factor = material.base_color_factor
+    mode = material.alpha_mode
+    if mode == "MASK":
+        if texture is not None:
+            mode, factor = "BLEND", (factor[0], factor[1], factor[2], 1.0)
+        else:
+            mode = "OPAQUE" if factor[3] >= material.alpha_cutoff else "BLEND"
+            factor = (factor[0], factor[1], factor[2], 1.0 if mode == "OPAQUE" else 0.0)
     return pyrender.MetallicRoughnessMaterial(
         name=material.name,
-        baseColorFactor=material.base_color_factor,
+        baseColorFactor=factor,
         baseColorTexture=texture,
         metallicFactor=0.0 if material.unlit else material.metallic_factor,
         roughnessFactor=1.0 if material.unlit else material.roughness_factor,
         emissiveFactor=material.emissive_factor,
-        alphaMode=material.alpha_mode,
+        alphaMode=mode,
         alphaCutoff=material.alpha_cutoff,
         doubleSided=material.double_sided,
         smooth=True,
@@ -116,6 +134,7 @@ class CharacterMesh:
         self.deform_ms = 0.0
         self.upload_ms = 0.0
         self._base_local = None
+        self._clip_cache: dict[str, Any] = {}
         self._base_weights: npt.NDArray[np.float64] | None = None
         if clip is not None and character.animation(clip) is not None:
             local, mesh_weights = animated_state(character, clip, time_s)
@@ -135,9 +154,7 @@ class CharacterMesh:
                     continue
                 sl = self.deformer.slices[(mi, pi)]
                 mat = character.materials[prim.material] if prim.material is not None else None
-                uvs = prim.uvs
-                if mat is not None and mat.texcoord != 0:
-                    uvs = None
+                uvs = prim.uvs  # the set the material's texture uses
                 gl_uvs = None if uvs is None else np.column_stack([uvs[:, 0], 1.0 - uvs[:, 1]])
                 p = pyrender.Primitive(
                     positions=pos[sl].copy(),
@@ -164,6 +181,51 @@ class CharacterMesh:
     def nodes(self) -> Sequence[pyrender.Node]:
         """One node per mesh, identity matrices (vertices are already in character space)."""
         return self._nodes
+
+    @property
+    def clip_names(self) -> list[str]:
+        """Clips :meth:`clip_pose` can play: ``character.toml`` clips, then the file's own."""
+        return list(
+            dict.fromkeys((*self.character.settings.get("clips", {}), *self.character.clips))
+        )
+
+    def clip_pose(self, name: str, time_s: float) -> Pose:
+        """Return the pose of clip ``name`` at ``time_s`` seconds.
+
+        ``character.toml`` clips load through :func:`woz_app.character.clip_files.load_clip`;
+        the model's own animations are converted with every animated node as a channel
+        (``joints="all"``), so they play on this skeleton as the file describes them.
+
+        Raises
+        ------
+        RenderError
+            No clip of that name, or the clip cannot be loaded.
+        """
+        from woz_app.errors import WozError
+        from woz_app.motion.keyframes import Keyframes
+        from woz_app.render.errors import RenderError
+
+        try:
+            clip = self._clip_cache.get(name)
+            if clip is None:
+                files = self.character.settings.get("clips", {})
+                if name in files:
+                    from woz_app.character.clip_files import load_clip
+
+                    clip = load_clip(files[name], target=self.character.skeleton)
+                elif self.character.animation(name) is not None:
+                    from woz_app.character.gltf_clips import animation_clip
+
+                    clip = animation_clip(self.character, name, joints="all")
+                else:
+                    known = ", ".join(self.clip_names) or "none"
+                    raise RenderError(f"no clip named {name!r} (clips: {known})")
+                self._clip_cache[name] = clip
+            return Keyframes(clip).sample(time_s)
+        except RenderError:
+            raise
+        except WozError as exc:
+            raise RenderError(f"clip {name!r}: {exc}") from exc
 
     def _deform(self, pose: Pose) -> tuple[Any, Any]:
         skel = self.character.skeleton

@@ -37,6 +37,8 @@ class FramebufferRenderer(Renderer):  # type: ignore[misc]
         self.target_fbo = 0
         self.flags = RenderFlags.SHADOWS_DIRECTIONAL if shadows else RenderFlags.NONE
         self.last_render_ms = 0.0
+        self.finish = False
+        """Wait for the GPU (``glFinish``) before timing ends: true frame times, for benchmarks."""
 
     @staticmethod
     def gl_info() -> str:
@@ -59,6 +61,8 @@ class FramebufferRenderer(Renderer):  # type: ignore[misc]
         scene.set_aspect(width_px, height_px)
         try:
             self.render(scene.scene, self.flags)
+            if self.finish:
+                GL.glFinish()
         except GL.GLError as exc:
             raise RenderError(f"OpenGL error while drawing: {exc}") from exc
         finally:

@@ -66,10 +66,10 @@ class OrbitCamera:
         Vertical field of view.
     """
 
-    target: tuple[float, float, float] = (0.0, 0.9, 0.0)
+    target: tuple[float, float, float] = (0.0, 0.86, 0.0)
     yaw_deg: float = 20.0
     pitch_deg: float = 6.0
-    distance_m: float = 3.6
+    distance_m: float = 3.2
     yfov_deg: float = 35.0
 
     def __post_init__(self) -> None:

@@ -194,6 +194,6 @@ def _floor_mesh() -> pyrender.Mesh:
     slab = trimesh.creation.box(extents=(8.0, 0.02, 8.0))
     slab.apply_translation((0.0, -0.01, 0.0))
     material = pyrender.MetallicRoughnessMaterial(
-        baseColorFactor=(0.36, 0.37, 0.4, 1.0), metallicFactor=0.0, roughnessFactor=0.95
+        baseColorFactor=(0.24, 0.25, 0.28, 1.0), metallicFactor=0.0, roughnessFactor=0.95
     )
     return pyrender.Mesh.from_trimesh(slab, material=material, smooth=False)

@@ -11,14 +11,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from woz_app.character.builder import sdf as S
 from woz_app.character.builder.rig import REST
 from woz_app.motion.pose import FloatArray
 
-__all__ = ["Part", "hand_part", "shoe_part", "sweater_part", "trousers_part", "squashed"]
+__all__ = ["Part", "hand_part", "shoe_part", "squashed", "sweater_part", "trousers_part"]
 
-MaterialRule = Callable[[FloatArray, FloatArray], list[str]]
+IntArray = npt.NDArray[np.int64]
 
 
 @dataclass
@@ -29,7 +30,7 @@ class Part:
     field: S.SDF
     labels: list[tuple[str, S.SDF]]
     grid: tuple[FloatArray, FloatArray, FloatArray]
-    material: Callable[[FloatArray], FloatArray]
+    material: Callable[[FloatArray], IntArray]
     """Face centroids (m, 3) -> material index per face into ``materials``."""
     materials: tuple[str, ...]
 
@@ -56,7 +57,7 @@ def _axis(lo: float, hi: float, step: float) -> FloatArray:
 
 
 def _arm_cone(a: FloatArray, b: FloatArray, ra: float, rb: float, flat: float) -> S.SDF:
-    """A limb segment along X, flattened vertically by ``flat`` (< 1)."""
+    """Return a limb segment along X, flattened vertically by ``flat`` (< 1)."""
     cone = S.round_cone(a, b, ra, rb)
     mid = (a + b) / 2.0
     return squashed(cone, mid, (1.0, flat, 1.0))
@@ -96,35 +97,29 @@ def _sleeve_items(side: float, cloth: float) -> list[tuple[str, S.SDF]]:
 
 
 def sweater_part() -> Part:
-    """The sweater: torso, crew neck and long sleeves ending at the wrists."""
+    """Return the sweater: torso and long sleeves ending at the wrists."""
     items = _torso_items()
     items += _sleeve_items(1.0, 0.004) + _sleeve_items(-1.0, 0.004)
     body = _labelled_union(0.03, items)
     hem = 0.925
-    neck_hole = S.round_cone((0.0, 1.36, -0.02), (0.0, 1.55, -0.015), 0.052, 0.05)
-    collar = S.round_cone((0.0, 1.405, -0.022), (0.0, 1.415, -0.024), 0.056, 0.056)
-    collar_ring = S.subtract(
-        collar, S.round_cone((0.0, 1.38, -0.02), (0.0, 1.5, -0.02), 0.05, 0.05)
-    )
     cuff = 0.655
 
     def f(p: FloatArray) -> FloatArray:
         d = body(p)
-        d = np.maximum(d, hem - p[:, 1])
-        d = np.maximum(d, -neck_hole(p))
-        d = np.minimum(d, collar_ring(p))
+        d = S.smax(d, hem - p[:, 1], 0.012)
         # open sleeve ends with a short hollow inside
         ax = np.abs(p[:, 0])
-        d = np.maximum(d, ax - cuff)
+        d = S.smax(d, ax - cuff, 0.01)
         inner = np.sqrt((p[:, 1] - 1.375) ** 2 + ((p[:, 2] + 0.025) / 1.1) ** 2) - 0.028
         d = np.maximum(d, -np.maximum(inner, 0.615 - ax))
         return np.asarray(d)
 
+    f.body = body  # type: ignore[attr-defined]
     xs = _axis(-0.70, 0.70, 0.011)
     ys = _axis(0.88, 1.48, 0.011)
     zs = _axis(-0.16, 0.16, 0.011)
 
-    def material(c: FloatArray) -> FloatArray:
+    def material(c: FloatArray) -> IntArray:
         return np.zeros(c.shape[0], dtype=np.int64)
 
     return Part("sweater", f, items, (xs, ys, zs), material, ("sweater",))
@@ -146,7 +141,7 @@ def _leg_items(side: float) -> list[tuple[str, S.SDF]]:
 
 
 def trousers_part() -> Part:
-    """The trousers: pelvis and straight legs down to the shoes."""
+    """Return the trousers: pelvis and straight legs down to the shoes."""
     items: list[tuple[str, S.SDF]] = [
         ("hips", S.ellipsoid((0.0, 0.955, -0.012), (0.150, 0.10, 0.102))),
         ("spine", S.ellipsoid((0.0, 1.02, -0.008), (0.122, 0.07, 0.086))),
@@ -158,8 +153,8 @@ def trousers_part() -> Part:
 
     def f(p: FloatArray) -> FloatArray:
         d = body(p)
-        d = np.maximum(d, p[:, 1] - top)
-        d = np.maximum(d, hem - p[:, 1])
+        d = S.smax(d, p[:, 1] - top, 0.012)
+        d = S.smax(d, hem - p[:, 1], 0.012)
         inner = np.sqrt((np.abs(p[:, 0]) - 0.097) ** 2 + (p[:, 2] + 0.022) ** 2) - 0.041
         d = np.maximum(d, -np.maximum(inner, p[:, 1] - (hem + 0.05)))
         return np.asarray(d)
@@ -168,14 +163,14 @@ def trousers_part() -> Part:
     ys = _axis(0.06, 1.02, 0.012)
     zs = _axis(-0.15, 0.15, 0.012)
 
-    def material(c: FloatArray) -> FloatArray:
+    def material(c: FloatArray) -> IntArray:
         return np.zeros(c.shape[0], dtype=np.int64)
 
     return Part("trousers", f, items, (xs, ys, zs), material, ("trousers",))
 
 
 def shoe_part() -> Part:
-    """The left shoe (mirror it for the right): a rounded shoe with a flat sole at Y = 0."""
+    """Return the left shoe (mirror it for the right), with a flat sole at Y = 0."""
     ank = REST["leftFoot"]
     x = float(ank[0])
     items: list[tuple[str, S.SDF]] = [
@@ -198,7 +193,7 @@ def shoe_part() -> Part:
     ys = _axis(-0.01, 0.13, 0.006)
     zs = _axis(-0.12, 0.21, 0.006)
 
-    def material(c: FloatArray) -> FloatArray:
+    def material(c: FloatArray) -> IntArray:
         return np.asarray((c[:, 1] < 0.011).astype(np.int64))
 
     return Part("shoe", f, items, (xs, ys, zs), material, ("shoes", "soles"))
@@ -220,7 +215,7 @@ def _finger(name: str, radii: tuple[float, float, float, float]) -> list[tuple[s
 
 
 def hand_part() -> Part:
-    """The left hand with wrist (mirror it for the right): palm down, five fingers."""
+    """Return the left hand and wrist (mirror it for the right): palm down, five fingers."""
     wr = REST["leftHand"]
     palm_c = wr + np.array([0.05, -0.001, 0.0])
     palm = S.box(palm_c, (0.045, 0.0125, 0.038), 0.012)
@@ -257,7 +252,7 @@ def hand_part() -> Part:
     ys = _axis(float(wr[1]) - 0.045, float(wr[1]) + 0.035, 0.0032)
     zs = _axis(float(wr[2]) - 0.06, float(wr[2]) + 0.12, 0.0032)
 
-    def material(c: FloatArray) -> FloatArray:
+    def material(c: FloatArray) -> IntArray:
         return np.zeros(c.shape[0], dtype=np.int64)
 
     return Part("hand", f, items, (xs, ys, zs), material, ("skin",))

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from woz_app.character.builder.head import EYE_RADIUS
 from woz_app.character.builder.mesher import TriMesh
@@ -22,18 +23,18 @@ __all__ = ["LID_GAP", "EyeParts", "eye_parts", "vertex_normals"]
 LID_GAP = 0.00035
 """The smallest distance (m) between a lid and the eyeball surface."""
 
-_PUPIL = np.radians(9.5)
-_IRIS = np.radians(27.0)
-_RING = np.radians(24.0)
+_PUPIL = np.radians(10.5)
+_IRIS = np.radians(29.5)
+_RING = np.radians(26.0)
 
 
-def vertex_normals(p: FloatArray, faces: np.ndarray) -> FloatArray:
+def vertex_normals(p: FloatArray, faces: npt.NDArray[np.int64]) -> FloatArray:
     """Return area-weighted unit vertex normals."""
     fn = np.cross(p[faces[:, 1]] - p[faces[:, 0]], p[faces[:, 2]] - p[faces[:, 0]])
     n = np.zeros_like(p)
     for k in range(3):
         np.add.at(n, faces[:, k], fn)
-    return n / np.maximum(np.linalg.norm(n, axis=1), 1e-12)[:, None]
+    return np.asarray(n / np.maximum(np.linalg.norm(n, axis=1), 1e-12)[:, None])
 
 
 def _grid_faces(rows: int, cols: int, wrap: bool) -> np.ndarray:
@@ -48,9 +49,10 @@ def _grid_faces(rows: int, cols: int, wrap: bool) -> np.ndarray:
     return np.asarray(out, dtype=np.int64)
 
 
-def _band(centre: FloatArray, a0: float, a1: float, rows: int, cols: int = 32,
-          cap: bool = False) -> TriMesh:
-    """A band of the eyeball between polar angles a0 < a1 from the forward pole."""
+def _band(
+    centre: FloatArray, a0: float, a1: float, rows: int, cols: int = 32, cap: bool = False
+) -> TriMesh:
+    """Return a band of the eyeball between polar angles a0 < a1 from the forward pole."""
     ang = np.linspace(a0, a1, rows)
     phi = np.linspace(0.0, 2.0 * np.pi, cols, endpoint=False)
     aa, pp = np.meshgrid(ang, phi, indexing="ij")
@@ -91,9 +93,9 @@ def _margin(h: FloatArray, upper: bool) -> FloatArray:
     t = np.where(h >= 0, h / lat, -h / med)
     t = np.clip(t, 0.0, 1.0)
     if upper:
-        peak = np.radians(21.0) + np.radians(3.0) * np.tanh(-h * 2.0)
+        peak = np.radians(23.0) + np.radians(2.5) * np.tanh(-h * 2.0)
         return np.asarray(np.radians(1.0) + peak * (1.0 - t**2) ** 0.9)
-    return np.asarray(np.radians(1.0) - np.radians(17.0) * (1.0 - t**2) ** 0.8)
+    return np.asarray(np.radians(0.5) - np.radians(18.0) * (1.0 - t**2) ** 0.8)
 
 
 def eye_parts(centre: FloatArray, side: float) -> EyeParts:
@@ -103,25 +105,30 @@ def eye_parts(centre: FloatArray, side: float) -> EyeParts:
         ("pupil", _band(c, 0.0, _PUPIL, 3, cap=True)),
         ("iris", _band(c, _PUPIL, _RING, 4)),
         ("irisRing", _band(c, _RING, _IRIS, 2)),
-        ("sclera", _band(c, _IRIS, np.radians(150.0), 12)),
+        ("sclera", _band(c, _IRIS, np.radians(104.0), 8)),
     ]
     cols = 30
     rows = 9
-    h_lat, h_med = np.radians(82.0), np.radians(80.0)
+    h_lat, h_med = np.radians(86.0), np.radians(78.0)
     h = np.linspace(-h_med, h_lat, cols)
     pos_all, up_all, s_all, close_all = [], [], [], []
     faces_all = []
     base = 0
     for upper in (True, False):
         e_m = _margin(h, upper)
-        e_far = np.radians(78.0) if upper else np.radians(-72.0)
+        e_far = np.radians(64.0) if upper else np.radians(-56.0)
         s = np.linspace(0.0, 1.0, rows)
         ss, hh = np.meshgrid(s, h, indexing="ij")
         em = np.broadcast_to(e_m, ss.shape)
         e = em + (e_far - em) * ss**1.4
         lip = np.where(ss == 0.0, 1.0, 0.0)
-        r = (EYE_RADIUS + LID_GAP + (0.0 if not upper else 0.00025)
-             + 0.0014 * (1.0 - lip) + 0.0062 * ss**2)
+        r = (
+            EYE_RADIUS
+            + LID_GAP
+            + (0.0 if not upper else 0.00025)
+            + 0.0012 * (1.0 - lip)
+            + 0.0042 * ss**2
+        )
         hx = hh * side
         d = np.stack([np.sin(hx) * np.cos(e), np.sin(e), np.cos(hx) * np.cos(e)], axis=-1)
         pts = c + (r[..., None] * d)
@@ -137,8 +144,10 @@ def eye_parts(centre: FloatArray, side: float) -> EyeParts:
             fall = 1.0 - 0.75 * ss**1.5
             close_all.append((full[None, :] * fall).ravel())
         else:
-            close_all.append((-np.radians(3.0) * (1.0 - ss) ** 2).ravel()
-                             * np.broadcast_to(np.ones(cols), ss.shape).ravel())
+            close_all.append(
+                (-np.radians(3.0) * (1.0 - ss) ** 2).ravel()
+                * np.broadcast_to(np.ones(cols), ss.shape).ravel()
+            )
         f = _grid_faces(rows, cols, wrap=False) + base
         faces_all.append(f)
         base += rows * cols
@@ -150,5 +159,6 @@ def eye_parts(centre: FloatArray, side: float) -> EyeParts:
     bad = np.einsum("ij,ij->i", fn, out) < 0
     faces[bad] = faces[bad][:, ::-1]
     lids = TriMesh(pos, vertex_normals(pos, faces), faces)
-    return EyeParts(bands, lids, np.concatenate(up_all), np.concatenate(s_all),
-                    np.concatenate(close_all))
+    return EyeParts(
+        bands, lids, np.concatenate(up_all), np.concatenate(s_all), np.concatenate(close_all)
+    )

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Final
 
 import numpy as np
+import numpy.typing as npt
 
 from woz_app.character.builder import sdf as S
 from woz_app.character.builder.body import Part, squashed
@@ -18,7 +19,7 @@ from woz_app.character.builder.mesher import graded_axis
 from woz_app.character.builder.rig import REST
 from woz_app.motion.pose import FloatArray
 
-__all__ = ["EYE_RADIUS", "MOUTH_Y", "MOUTH_HALF_WIDTH", "head_part", "hair_thickness", "lip_region"]
+__all__ = ["EYE_RADIUS", "MOUTH_HALF_WIDTH", "MOUTH_Y", "hair_thickness", "head_part", "lip_region"]
 
 EYE_RADIUS: Final = 0.0118
 MOUTH_Y: Final = 1.5055
@@ -68,41 +69,46 @@ def _ear() -> S.SDF:
 
 
 def _face_left() -> S.SDF:
-    """The skin surface for x ≥ 0 (mirrored to the right)."""
+    """Return the skin field for x ≥ 0 (mirrored to the right)."""
     e = REST["leftEye"]
     shapes = [
         SKULL,
         S.ellipsoid((0.0, 1.612, 0.008), (0.062, 0.056, 0.066)),  # forehead
         S.ellipsoid((0.0, 1.556, 0.01), (0.057, 0.048, 0.062)),  # midface
-        S.ellipsoid((0.0, 1.505, 0.008), (0.044, 0.044, 0.06)),  # lower face
-        S.ellipsoid((0.0, 1.472, 0.044), (0.019, 0.017, 0.024)),  # chin
-        S.round_cone((0.047, 1.508, -0.014), (0.014, 1.465, 0.046), 0.01, 0.011),  # jaw line
-        S.ellipsoid((0.045, 1.567, 0.036), (0.019, 0.013, 0.022)),  # cheekbone
-        S.ellipsoid((0.032, 1.53, 0.045), (0.02, 0.022, 0.021)),  # cheek
+        S.ellipsoid((0.0, 1.513, 0.008), (0.044, 0.039, 0.06)),  # lower face
+        S.ellipsoid((0.0, 1.48, 0.05), (0.019, 0.016, 0.024)),  # chin
+        S.round_cone((0.047, 1.515, -0.014), (0.014, 1.476, 0.046), 0.01, 0.011),  # jaw line
+        S.ellipsoid((0.044, 1.563, 0.04), (0.02, 0.013, 0.021)),  # cheekbone
+        S.ellipsoid((0.032, 1.535, 0.044), (0.02, 0.024, 0.022)),  # cheek
         S.ellipsoid((0.0, 1.601, 0.052), (0.05, 0.012, 0.02)),  # brow ridge
+        S.ellipsoid((0.049, 1.577, 0.045), (0.011, 0.017, 0.014)),  # orbital rim
     ]
     face = S.smooth_union(0.013, *shapes)
-    pit = S.sphere(e, EYE_RADIUS + 0.0022)
-    face = S.smooth_subtract(0.005, face, pit)
+    # fill the orbit around the eyeball so that the lids sit in the face, then hollow the
+    # socket the eyeball and lids live in
+    face = S.smooth_union(0.008, face, S.ellipsoid(e, (0.0145, 0.0158, 0.0112)))
+    pit = S.sphere(e, EYE_RADIUS + 0.0017)
+    face = S.smooth_subtract(0.009, face, pit)
     nose = S.smooth_union(
         0.006,
-        S.round_cone((0.0, 1.59, 0.067), (0.0, 1.552, 0.0915), 0.006, 0.0068),
-        S.sphere((0.0, 1.5465, 0.0905), 0.0092),
-        S.ellipsoid((0.0102, 1.541, 0.0795), (0.0058, 0.0062, 0.0072)),
-        S.round_cone((0.0, 1.538, 0.0875), (0.0, 1.532, 0.081), 0.0035, 0.004),
+        S.round_cone((0.0, 1.59, 0.067), (0.0, 1.556, 0.0885), 0.0056, 0.0064),
+        S.sphere((0.0, 1.5525, 0.0875), 0.0081),
+        S.ellipsoid((0.0091, 1.5445, 0.0775), (0.0047, 0.0052, 0.006)),
+        S.round_cone((0.0, 1.543, 0.0855), (0.0, 1.536, 0.0795), 0.0033, 0.0038),
     )
+    nose = S.transformed(nose, (0.0, -0.0035, -0.001), np.eye(3))
     face = S.smooth_union(0.009, face, nose)
-    nostril = S.ellipsoid((0.0062, 1.5355, 0.0838), (0.0028, 0.0016, 0.0038))
+    nostril = S.ellipsoid((0.0055, 1.534, 0.0802), (0.0019, 0.0011, 0.0028))
     face = S.smooth_subtract(0.0012, face, nostril)
-    upper = S.ellipsoid((0.0, 1.5115, 0.0685), (0.0232, 0.0068, 0.0108))
-    lower = S.ellipsoid((0.0, 1.4995, 0.067), (0.0212, 0.0072, 0.0108))
+    upper = S.ellipsoid((0.0, 1.5115, 0.0665), (0.0212, 0.006, 0.0088))
+    lower = S.ellipsoid((0.0, 1.4995, 0.0648), (0.0195, 0.0068, 0.009))
     face = S.smooth_union(0.007, face, upper)
     face = S.smooth_union(0.007, face, lower)
-    chin_groove = S.ellipsoid((0.0, 1.4875, 0.0755), (0.013, 0.0025, 0.003))
+    chin_groove = S.ellipsoid((0.0, 1.4905, 0.0728), (0.013, 0.0025, 0.003))
     face = S.smooth_subtract(0.004, face, chin_groove)
     face = S.smooth_union(0.004, face, _ear())
     neck = squashed(
-        S.round_cone((0.0, 1.33, -0.03), (0.0, 1.52, -0.022), 0.053, 0.047),
+        S.round_cone((0.0, 1.33, -0.03), (0.0, 1.52, -0.022), 0.056, 0.05),
         np.array([0.0, 1.43, -0.026]),
         (1.0, 1.0, 1.08),
     )
@@ -110,11 +116,17 @@ def _face_left() -> S.SDF:
 
 
 def hair_thickness(p: FloatArray) -> FloatArray:
-    """Hair thickness (m) over the skull at points ``p``: ~11 mm on the crown, tapering to 0
-    along the hairline and above the ears; 0 on the face."""
+    """Return the hair thickness (m) over the skull at points ``p``.
+
+    About 14-24 mm on the crown, tapering to 0 along the hairline and above the ears; 0 on
+    the face.
+    """
     x, y, z = np.abs(p[:, 0]), p[:, 1], p[:, 2]
     # the face window: hairline at the forehead (y ≈ 1.632) sweeping back to the temples
-    front = np.maximum((y - 1.632 + 0.022 * (x / 0.06) ** 2) / 0.022, (0.03 - z) / 0.03)
+    front = np.maximum(
+        (y - 1.627 + 0.02 * (x / 0.06) ** 2 - 0.004 * np.tanh(p[:, 0] / 0.02)) / 0.03,
+        (0.03 - z) / 0.03,
+    )
     ear = (
         np.sqrt(((x - 0.07) / 0.05) ** 2 + ((y - 1.555) / 0.034) ** 2 + ((z + 0.008) / 0.03) ** 2)
         - 1.0
@@ -130,18 +142,39 @@ def hair_thickness(p: FloatArray) -> FloatArray:
             np.clip(low, 0.0, 1.0),
         ]
     )
-    crown = 0.0115 + 0.003 * _smoothstep(1.56, 1.66, y) - 0.004 * _smoothstep(1.57, 1.5, y)
+    crown = 0.014 + 0.01 * _smoothstep(1.58, 1.67, y) - 0.005 * _smoothstep(1.57, 1.5, y)
     return np.asarray(mask * mask * (3.0 - 2.0 * mask) * crown)
+
+
+FRINGE = S.transformed(
+    S.ellipsoid((0.0, 0.0, 0.0), (0.058, 0.0125, 0.034)),
+    (-0.006, 1.6375, 0.046),
+    np.array([[np.cos(0.2), -np.sin(0.2), 0.0], [np.sin(0.2), np.cos(0.2), 0.0], [0.0, 0.0, 1.0]]),
+)
+
+
+def hair_field(p: FloatArray) -> FloatArray:
+    """Return the hair volume: the skull grown by :func:`hair_thickness`."""
+    cap = SKULL(p) - hair_thickness(p)
+    return np.asarray(cap)
 
 
 def head_field() -> tuple[S.SDF, S.SDF]:
     """Return ``(whole head field, skin-only field)``."""
-    skin = mirrored(_face_left())
+    face = mirrored(_face_left())
 
-    def hair(p: FloatArray) -> FloatArray:
-        return np.asarray(SKULL(p) * 1.0 - hair_thickness(p))
+    def skin(p: FloatArray) -> FloatArray:
+        # the neck ends (closed) inside the sweater
+        return np.asarray(np.maximum(face(p), 1.36 - p[:, 1]))
 
-    return S.union(skin, hair), skin
+    return S.smooth_union(0.002, skin, hair_field), skin
+
+
+def hair_region(p: FloatArray) -> FloatArray:
+    """Return > 0 on the hair, < 0 on the skin (zero along the hairline)."""
+    _, skin = head_field()
+    del skin
+    return np.asarray(hair_thickness(p) - 0.0012)
 
 
 def lip_region(p: FloatArray) -> FloatArray:
@@ -157,16 +190,16 @@ def lip_region(p: FloatArray) -> FloatArray:
 
 
 def head_part() -> Part:
-    """The head (skin, lips, hair) and neck as one meshable part."""
-    field, skin = head_field()
+    """Return the head (skin, lips, hair) and neck as one meshable part."""
+    field, _ = head_field()
     xs = graded_axis(-0.1, 0.1, 0.0042, 0.0021, -0.052, 0.052)
     ys = graded_axis(1.335, 1.7, 0.0042, 0.0021, 1.47, 1.625)
     zs = graded_axis(-0.135, 0.118, 0.0042, 0.0021, 0.035, 0.118)
 
-    def material(c: FloatArray) -> FloatArray:
+    def material(c: FloatArray) -> npt.NDArray[np.int64]:
         out = np.zeros(c.shape[0], dtype=np.int64)
         out[lip_region(c) > 0.0] = 1
-        out[hair_thickness(c) > 0.0012] = 2
+        out[hair_region(c) > 0.0] = 2
         return out
 
     return Part("head", field, [("head", field)], (xs, ys, zs), material, ("skin", "lips", "hair"))

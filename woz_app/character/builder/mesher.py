@@ -18,7 +18,7 @@ import numpy.typing as npt
 from woz_app.character.builder.sdf import SDF
 from woz_app.motion.pose import FloatArray
 
-__all__ = ["RadialWarp", "TriMesh", "Warp", "gradient", "graded_axis", "mesh_sdf"]
+__all__ = ["RadialWarp", "TriMesh", "Warp", "graded_axis", "gradient", "mesh_sdf"]
 
 IntArray = npt.NDArray[np.int64]
 Warp = Callable[[FloatArray], FloatArray]
@@ -49,6 +49,7 @@ class RadialWarp:
         self._ru = ru
 
     def __call__(self, u: FloatArray) -> FloatArray:
+        """Map grid points ``u`` (n, 3) to world points."""
         d = u - self.centre
         r = np.linalg.norm(d, axis=1)
         rp = np.interp(r, self._ru, self._rp)
@@ -76,8 +77,10 @@ class TriMesh:
 def graded_axis(
     lo: float, hi: float, coarse: float, fine: float, fine_lo: float, fine_hi: float
 ) -> FloatArray:
-    """Return grid coordinates from ``lo`` to ``hi``: spacing ``fine`` inside
-    ``[fine_lo, fine_hi]`` and ``coarse`` outside (metres)."""
+    """Return grid coordinates from ``lo`` to ``hi`` (metres).
+
+    The spacing is ``fine`` inside ``[fine_lo, fine_hi]`` and ``coarse`` outside.
+    """
     parts: list[FloatArray] = []
     if fine_lo > lo:
         n = max(1, int(np.ceil((fine_lo - lo) / coarse)))
@@ -192,9 +195,9 @@ def mesh_sdf(
         sl1 = [slice(None)] * 3
         sl0[axis] = slice(0, -1)
         sl1[axis] = slice(1, None)
-        a = inside[tuple(sl0)]
-        b = inside[tuple(sl1)]
-        cross = a != b
+        ia = inside[tuple(sl0)]
+        ib = inside[tuple(sl1)]
+        cross = ia != ib
         ii = np.argwhere(cross)
         keep = (
             (ii[:, others[0]] >= 1)
@@ -203,7 +206,7 @@ def mesh_sdf(
             & (ii[:, others[1]] < [nx, ny, nz][others[1]] - 1)
         )
         ii = ii[keep]
-        flip = a[cross][keep]
+        flip = ia[cross][keep]
         corners = []
         for da, db in ((-1, -1), (0, -1), (0, 0), (-1, 0)):
             c = ii.copy()

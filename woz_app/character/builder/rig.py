@@ -62,8 +62,8 @@ _TRUNK: dict[str, tuple[float, float, float]] = {
     "upperChest": (0.0, 1.26, -0.015),
     "neck": (0.0, 1.415, -0.025),
     "head": (0.0, 1.505, -0.01),
-    "leftEye": (0.0315, 1.578, 0.058),
-    "rightEye": (-0.0315, 1.578, 0.058),
+    "leftEye": (0.0315, 1.578, 0.0555),
+    "rightEye": (-0.0315, 1.578, 0.0555),
     "jaw": (0.0, 1.548, 0.0),
 }
 _TRUNK_END: dict[str, tuple[float, float, float]] = {

@@ -8,9 +8,10 @@ which is fine: only the zero level set and its gradient are used.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 import numpy as np
+import numpy.typing as npt
 
 from woz_app.motion.pose import FloatArray
 
@@ -20,10 +21,12 @@ __all__ = [
     "ellipsoid",
     "intersect",
     "round_cone",
+    "smax",
     "smooth_subtract",
     "smooth_union",
     "sphere",
     "subtract",
+    "torus",
     "transformed",
     "union",
 ]
@@ -32,7 +35,7 @@ SDF = Callable[[FloatArray], FloatArray]
 """A signed distance function of ``(n, 3)`` points in metres."""
 
 
-def sphere(centre: Sequence[float], radius: float) -> SDF:
+def sphere(centre: npt.ArrayLike, radius: float) -> SDF:
     """Return the exact distance to a sphere."""
     c = np.asarray(centre, dtype=np.float64)
 
@@ -42,7 +45,7 @@ def sphere(centre: Sequence[float], radius: float) -> SDF:
     return f
 
 
-def ellipsoid(centre: Sequence[float], radii: Sequence[float]) -> SDF:
+def ellipsoid(centre: npt.ArrayLike, radii: npt.ArrayLike) -> SDF:
     """Return an ellipsoid (Quilez's bound ``k0 (k0 - 1) / k1``; exact on the axes)."""
     c = np.asarray(centre, dtype=np.float64)
     r = np.asarray(radii, dtype=np.float64)
@@ -56,7 +59,7 @@ def ellipsoid(centre: Sequence[float], radii: Sequence[float]) -> SDF:
     return f
 
 
-def box(centre: Sequence[float], half: Sequence[float], rounding: float = 0.0) -> SDF:
+def box(centre: npt.ArrayLike, half: npt.ArrayLike, rounding: float = 0.0) -> SDF:
     """Return an axis-aligned box with half extents ``half`` and rounded edges."""
     c = np.asarray(centre, dtype=np.float64)
     h = np.asarray(half, dtype=np.float64) - rounding
@@ -70,7 +73,7 @@ def box(centre: Sequence[float], half: Sequence[float], rounding: float = 0.0) -
     return f
 
 
-def round_cone(a: Sequence[float], b: Sequence[float], ra: float, rb: float) -> SDF:
+def round_cone(a: npt.ArrayLike, b: npt.ArrayLike, ra: float, rb: float) -> SDF:
     """Return the exact distance to a capsule from ``a`` (radius ``ra``) to ``b`` (``rb``)."""
     pa_ = np.asarray(a, dtype=np.float64)
     ba = np.asarray(b, dtype=np.float64) - pa_
@@ -102,6 +105,23 @@ def _smin(a: FloatArray, b: FloatArray, k: float) -> FloatArray:
         return np.minimum(a, b)
     h = np.clip(0.5 + 0.5 * (b - a) / k, 0.0, 1.0)
     return np.asarray(b * (1.0 - h) + a * h - k * h * (1.0 - h))
+
+
+def smax(a: FloatArray, b: FloatArray, k: float) -> FloatArray:
+    """Smooth maximum of two distance arrays (a rounded intersection edge of radius ~k)."""
+    return np.asarray(-_smin(-a, -b, k))
+
+
+def torus(centre: npt.ArrayLike, major: float, minor: float) -> SDF:
+    """Return a torus about the Y axis through ``centre``."""
+    c = np.asarray(centre, dtype=np.float64)
+
+    def f(p: FloatArray) -> FloatArray:
+        q = p - c
+        ring = np.sqrt(q[:, 0] ** 2 + q[:, 2] ** 2) - major
+        return np.asarray(np.sqrt(ring**2 + q[:, 1] ** 2) - minor)
+
+    return f
 
 
 def union(*shapes: SDF) -> SDF:
@@ -158,7 +178,7 @@ def smooth_subtract(k: float, a: SDF, b: SDF) -> SDF:
     return f
 
 
-def transformed(shape: SDF, origin: Sequence[float], matrix: FloatArray) -> SDF:
+def transformed(shape: SDF, origin: npt.ArrayLike, matrix: FloatArray) -> SDF:
     """Return ``shape`` evaluated in a rotated frame: ``shape(matrix.T @ (p - origin))``.
 
     ``matrix`` is a rotation (its columns are the frame's axes in scene space), so distances

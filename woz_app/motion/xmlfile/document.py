@@ -23,7 +23,7 @@ from woz_app.motion.xmlfile.values import (
     parse_random,
 )
 
-__all__ = ["ROOT_TAG", "USE_TAG", "Document", "validate"]
+__all__ = ["ROOT_TAG", "USE_TAG", "Document", "reachable", "validate"]
 
 ROOT_TAG = "Behaviour"
 USE_TAG = "Use"
@@ -67,7 +67,7 @@ class Document:
     def error(
         self, message: str, node: Node | None = None, attribute: str | None = None
     ) -> BehaviourError:
-        """A :class:`BehaviourError` located at ``node``."""
+        """Return a :class:`BehaviourError` located at ``node``."""
         return BehaviourError(
             message,
             file=self.file,
@@ -111,7 +111,7 @@ class _Validator:
                 if self.doc.seed < 0:
                     raise self.fail(f"'{text}' must be >= 0", root, key)
             else:
-                raise self.fail(f"unknown attribute: expected version, seed", root, key)
+                raise self.fail("unknown attribute: expected version, seed", root, key)
         if "version" not in root.attrs:
             raise self.fail('missing attribute version="1"', root, "version")
         for child in root.children:
@@ -184,6 +184,8 @@ class _Validator:
             try:
                 spec.check(node)
             except SpecError as exc:
+                if exc.node is not None:
+                    raise self.doc.error(exc.message, exc.node, exc.attribute) from None
                 raise self.fail(exc.message, el, exc.attribute) from None
         return node
 
@@ -202,10 +204,16 @@ class _Validator:
                 if binding is not None:
                     self.doc.bindings.setdefault(binding.name, node)
                     return binding
-            if attr.random:
-                random = parse_random(text)
-                if random is not None:
+            random = parse_random(text)
+            if random is not None:
+                if attr.random:
                     return random
+                raise ValueSyntaxError(
+                    f"'{text}': this attribute cannot be random (only those marked random in "
+                    "docs/behaviour-language.md are re-drawn per cycle)"
+                )
+            if not attr.signal and parse_binding(text) is not None:
+                raise ValueSyntaxError(f"'{text}': this attribute cannot follow a signal")
             return attr.kind.parse(text)
         except ValueSyntaxError as exc:
             extra = []
@@ -324,9 +332,8 @@ class _Validator:
     def cycles(self) -> None:
         doc = self.doc
         refs: dict[int, list[tuple[str, Node]]] = {}
-        for name, node in doc.named.items():
-            refs[id(node)] = [(r, at) for r, at in _references(node)]
-            del name
+        for node in doc.named.values():
+            refs[id(node)] = [(r, at) for r, at in _references(node) if r in doc.named]
         state: dict[str, int] = {}
 
         def visit(name: str, path: list[str]) -> None:
@@ -345,8 +352,7 @@ class _Validator:
 
 
 def _references(node: Node) -> list[tuple[str, Node]]:
-    """Names referenced from ``node``'s subtree by ``<Use>`` and ``$name`` (not through
-    nested definitions' own names, which are part of the subtree)."""
+    """Return the names referenced from ``node``'s subtree by ``<Use>`` and ``$name``."""
     out: list[tuple[str, Node]] = []
     stack = [node]
     while stack:
@@ -359,6 +365,32 @@ def _references(node: Node) -> list[tuple[str, Node]]:
         stack.extend(n.children)
         stack.extend(n.signals.values())
     return out
+
+
+def reachable(doc: Document, start: str = "main") -> frozenset[str]:
+    """Return the names ``start``'s tree reaches through ``<Use>`` and ``$name`` (itself too)."""
+    seen: set[str] = set()
+    stack = [start]
+    while stack:
+        name = stack.pop()
+        if name in seen or name not in doc.named:
+            continue
+        seen.add(name)
+        node = doc.named[name]
+        stack.extend(r for r, _ in _references(node))
+        inner = [node]
+        while inner:  # nested named elements are part of the tree
+            n = inner.pop()
+            if (
+                n is not node
+                and n.tag != USE_TAG
+                and n.name is not None
+                and n.spec.produces != "part"
+            ):
+                seen.add(n.name)
+            inner.extend(n.children)
+            inner.extend(n.signals.values())
+    return frozenset(seen)
 
 
 def _tag_list(specs: Mapping[str, TagSpec]) -> str:

@@ -27,10 +27,13 @@ Produces = Literal["motion", "signal", "part"]
 class SpecError(Exception):
     """Raised by a tag's ``check`` or ``build``: what is wrong, and with which attribute."""
 
-    def __init__(self, message: str, attribute: str | None = None) -> None:
+    def __init__(
+        self, message: str, attribute: str | None = None, node: Node | None = None
+    ) -> None:
         super().__init__(message)
         self.message = message
         self.attribute = attribute
+        self.node = node
 
 
 @dataclass(frozen=True)
@@ -102,7 +105,7 @@ class Children:
         if self.max == self.min:
             return f"exactly {self.min}"
         if self.max is None:
-            return f"at least {self.min}" if self.min else "any number of"
+            return f"at least {self.min}" if self.min else "any number"
         return f"{self.min} to {self.max}"
 
 
@@ -201,7 +204,7 @@ class Node:
         return None if value is None else str(value)
 
     def get(self, attr: str) -> Any:
-        """The attribute's value, a signal node given as a child element, or its default."""
+        """Return the attribute's value, a signal node given as a child element, or its default."""
         if attr in self.signals:
             return self.signals[attr]
         if attr in self.values:

@@ -52,7 +52,7 @@ class _Builder(xml.sax.handler.ContentHandler):
         self.stack: list[XmlElement] = []
         self.locator: xml.sax.xmlreader.Locator | None = None
 
-    def setDocumentLocator(self, locator: xml.sax.xmlreader.Locator) -> None:  # noqa: N802
+    def setDocumentLocator(self, locator: xml.sax.xmlreader.Locator) -> None:
         self.locator = locator
 
     def line(self) -> int | None:
@@ -61,7 +61,7 @@ class _Builder(xml.sax.handler.ContentHandler):
         line = self.locator.getLineNumber()
         return int(line) if line is not None else None
 
-    def startElement(self, name: str, attrs: xml.sax.xmlreader.AttributesImpl) -> None:  # noqa: N802
+    def startElement(self, name: str, attrs: xml.sax.xmlreader.AttributesImpl) -> None:
         element = XmlElement(name, {k: attrs[k] for k in attrs.getNames()}, [], self.line() or 0)
         if self.stack:
             self.stack[-1].children.append(element)
@@ -69,7 +69,7 @@ class _Builder(xml.sax.handler.ContentHandler):
             self.root = element
         self.stack.append(element)
 
-    def endElement(self, name: str) -> None:  # noqa: N802
+    def endElement(self, name: str) -> None:
         del name
         self.stack.pop()
 
@@ -104,9 +104,9 @@ def parse_xml(text: str | bytes, file: str | None = None) -> XmlElement:
     data = text.encode("utf-8") if isinstance(text, str) else text
     handler = _Builder(file)
     parser = defusedxml.sax.make_parser()
-    parser.forbid_dtd = True  # type: ignore[attr-defined]
-    parser.forbid_entities = True  # type: ignore[attr-defined]
-    parser.forbid_external = True  # type: ignore[attr-defined]
+    parser.forbid_dtd = True
+    parser.forbid_entities = True
+    parser.forbid_external = True
     parser.setContentHandler(handler)
     source = xml.sax.xmlreader.InputSource()
     source.setByteStream(io.BytesIO(data))

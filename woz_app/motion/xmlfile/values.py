@@ -218,7 +218,7 @@ def _interpolation(text: str) -> Interpolation:
 
 
 def enum_kind(options: Sequence[str]) -> ValueKind:
-    """A value that must be one of ``options`` (case-insensitive, returned in lower case)."""
+    """Return the kind of a value that is one of ``options`` (any case; parsed to lower case)."""
     expected = " or ".join(options)
 
     def parse(text: str) -> str:

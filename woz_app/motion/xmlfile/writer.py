@@ -22,12 +22,21 @@ AttrRewrite = Callable[[Node, str, str], str]
 _INDENT = "  "
 
 
-def to_xml(doc: Document, rewrite: AttrRewrite | None = None, comment: str | None = None) -> str:
-    """Return the behaviour file text of ``doc`` (UTF-8 XML declaration, 2-space indent)."""
+def to_xml(
+    doc: Document,
+    rewrite: AttrRewrite | None = None,
+    comment: str | None = None,
+    seed: int | None = None,
+) -> str:
+    """Return the behaviour file text of ``doc`` (UTF-8 XML declaration, 2-space indent).
+
+    ``seed`` overrides the document's own ``seed`` attribute.
+    """
     lines = ['<?xml version="1.0" encoding="UTF-8"?>']
     if comment:
         lines.append(f"<!-- {escape(comment).replace('--', '- -')} -->")
-    root_attrs = ' version="1"' + ("" if doc.seed is None else f' seed="{doc.seed}"')
+    seed = doc.seed if seed is None else seed
+    root_attrs = ' version="1"' + ("" if seed is None else f' seed="{seed}"')
     lines.append(f"<{ROOT_TAG}{root_attrs}>")
     for node in doc.definitions.values():
         _write(node, 1, lines, rewrite)

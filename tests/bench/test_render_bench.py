@@ -1,0 +1,27 @@
+"""``woz-app bench render`` runs and prints its JSON line (a smoke test; no timing checks)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from woz_app import cli
+
+TESTDATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata"
+
+
+@pytest.mark.slow
+def test_bench_render_without_gl_prints_the_contract_keys(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    model = TESTDATA / "gltf" / "RiggedFigure.glb"
+    if not model.is_file():
+        pytest.skip("shared test data not available")
+    args = ["bench", "render", "--json", "--no-gl", "--frames", "3", "--character", str(model)]
+    assert cli.main(args) == 0
+    data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert {"deform_ms_p99", "upload_ms_p99", "frame_ms_p50", "vertices"} <= set(data)
+    assert data["vertices"] == 370
+    assert data["deform_ms_p99"] > 0.0

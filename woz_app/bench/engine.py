@@ -1,0 +1,272 @@
+"""``woz-app bench engine``: the reference full-character behaviour at 90 Hz (DESIGN §10).
+
+The reference graph is a behaviour file, ``reference_behaviour.xml`` next to this module, so
+the benchmark exercises the XML path too.  Its clips are generated (deterministically) by
+:func:`generate_clips` into a temporary folder: an idle loop over all 55 humanoid joints (10
+keys/s), four posture clips (6 s), four proxemic clips (a 4 s stand, 1.2 s steps), a nod, six
+arm-and-finger gestures (30 keys/s) and three utterances whose lip sync keys 15 viseme morphs
+at 100 keys/s.  The layout has the
+55 VRM bones and 33 morphs (18 presets + 15 ``viseme_*``).
+
+The run samples ``main`` at 90 Hz for ``--seconds`` simulated seconds (default 60).  Each
+frame feeds the gaze inputs (a simulated tracker), and a fixed script sends utterance,
+posture and proxemic events and toggles the participant-speaking input; every frame's work
+(feeds + events + sampling) is timed with :func:`time.perf_counter`.  The last line of output
+is one JSON object: ``frame_ms_p50``, ``frame_ms_p99``, ``frame_ms_mean``, ``frame_ms_max``,
+``nodes``, ``joints``, ``morphs``, ``frames``, ``load_ms`` and
+``characters_per_core_at_90hz`` = 11.11 ms / ``frame_ms_mean`` (a throughput figure; the
+p99-based ``characters_per_core_at_90hz_p99`` = 11.11 / ``frame_ms_p99`` is the conservative
+one).  ``frame_cpu_ms_p50/p99`` time the same work with :func:`time.thread_time` (CPU
+time of this thread), which leaves out time the OS gave to other processes: on a shared,
+loaded machine the wall-clock p99 mostly measures the neighbours.  ``--profile`` prints a
+pyinstrument profile of the loop to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["REFERENCE", "add_arguments", "generate_clips", "load_reference", "measure", "run"]
+
+REFERENCE = Path(__file__).with_name("reference_behaviour.xml")
+RATE_HZ = 90.0
+VISEMES = ("sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR", "aa", "E", "ih", "oh", "ou")
+ARMS = tuple(
+    f"{s}{p}" for s in ("left", "right") for p in ("Shoulder", "UpperArm", "LowerArm", "Hand")
+)
+POSTURE = (
+    "hips",
+    "spine",
+    "chest",
+    "upperChest",
+    "leftUpperLeg",
+    "rightUpperLeg",
+    "leftLowerLeg",
+    "rightLowerLeg",
+)
+
+
+def _euler_track(times: np.ndarray[Any, Any], angles: np.ndarray[Any, Any]) -> dict[str, Any]:
+    return {"times": times.tolist(), "euler": angles.tolist()}
+
+
+def _sway(
+    rng: np.random.Generator, joints: tuple[str, ...], seconds: float, rate: float, amplitude: float
+) -> dict[str, Any]:
+    n = round(seconds * rate) + 1
+    times = np.linspace(0.0, seconds, n)
+    out: dict[str, Any] = {}
+    for joint in joints:
+        freq = rng.uniform(0.5, 1.5, 3) * 2 * math.pi / seconds
+        phase = rng.uniform(0, 2 * math.pi, 3)
+        amp = rng.uniform(0.3, 1.0, 3) * amplitude
+        angles = amp * np.sin(np.outer(times, freq) + phase)
+        angles[-1] = angles[0]  # loopable
+        out[joint] = _euler_track(times, angles)
+    return out
+
+
+def _clip(path: Path, **doc: Any) -> None:
+    body = {"format": "woz-clip", "version": 1, "interpolation": "cubic", **doc}
+    path.write_text(json.dumps(body), encoding="utf-8")
+
+
+def generate_clips(folder: Path, seed: int = 0) -> None:
+    """Write the reference behaviour's clip files into ``folder/clips``."""
+    from woz_app.motion.names import HUMANOID_BONES
+
+    rng = np.random.default_rng(seed)
+    clips = folder / "clips"
+    clips.mkdir(parents=True, exist_ok=True)
+    _clip(clips / "idle.clip.json", joints=_sway(rng, HUMANOID_BONES, 4.0, 10.0, 2.0))
+    for name in ("upright", "lean_forward", "lean_back", "shift_weight"):
+        _clip(clips / f"posture_{name}.clip.json", joints=_sway(rng, POSTURE, 6.0, 1.0, 6.0))
+    legs = ("leftUpperLeg", "rightUpperLeg", "leftLowerLeg", "rightLowerLeg")
+    steps = {"stay": (0.0, 0.0), "forward": (0.3, 0.0), "back": (-0.3, 0.0), "turn": (0.0, 30.0)}
+    for name, (dz, yaw) in steps.items():
+        length = 4.0 if name == "stay" else 1.2
+        times = [0.0, length]
+        _clip(
+            clips / f"prox_{name}.clip.json",
+            joints=_sway(rng, legs, length, 4.0, 10.0 if name != "stay" else 0.5),
+            root={
+                "position": {"times": times, "values": [[0, 0, 0], [0, 0, dz]]},
+                "rotation": {"times": times, "euler": [[0, 0, 0], [0, yaw, 0]]},
+            },
+        )
+    _clip(
+        clips / "nod.clip.json",
+        joints={"head": {"times": [0, 0.25, 0.6], "euler": [[0, 0, 0], [10, 0, 0], [0, 0, 0]]}},
+    )
+    fingers = tuple(
+        f"right{f}{s}"
+        for f, segs in (
+            ("Thumb", ("Metacarpal", "Proximal", "Distal")),
+            ("Index", ("Proximal", "Intermediate", "Distal")),
+            ("Middle", ("Proximal", "Intermediate", "Distal")),
+            ("Ring", ("Proximal", "Intermediate", "Distal")),
+            ("Little", ("Proximal", "Intermediate", "Distal")),
+        )
+        for s in segs
+    )
+    for name in ("wave", "open", "point", "shrug", "beat", "rest"):
+        _clip(
+            clips / f"gesture_{name}.clip.json", joints=_sway(rng, ARMS + fingers, 1.5, 30.0, 25.0)
+        )
+    for name in ("greeting", "question", "answer"):
+        seconds = 3.0
+        key_times = np.linspace(0.0, seconds, int(seconds * 100) + 1)
+        morphs = {}
+        for v in VISEMES:
+            values = np.clip(rng.normal(0.0, 0.4, key_times.size), 0.0, 1.0)
+            values[0] = values[-1] = 0.0
+            morphs[f"viseme_{v}"] = {
+                "times": key_times.tolist(),
+                "values": values.round(3).tolist(),
+                "interpolation": "linear",
+            }
+        _clip(clips / f"utt_{name}.clip.json", morphs=morphs)
+
+
+def load_reference(folder: Path, seed: int | None = None) -> Any:
+    """Generate the clips into ``folder`` and load the reference behaviour from there."""
+    from woz_app.motion import parse_behaviour
+
+    generate_clips(folder)
+    return parse_behaviour(REFERENCE.read_bytes(), folder, seed, file=str(REFERENCE))
+
+
+def _script(seconds: float) -> dict[int, list[tuple[str, str, float]]]:
+    """Frame index → actions: ("event", name, 0) or ("input", name, value)."""
+    actions: dict[int, list[tuple[str, str, float]]] = {}
+
+    def at(t: float, kind: str, name: str, value: float = 0.0) -> None:
+        if t < seconds:
+            actions.setdefault(round(t * RATE_HZ), []).append((kind, name, value))
+
+    utterances = ("greeting", "question", "answer")
+    postures = (
+        "posture_lean_forward",
+        "posture_shift_weight",
+        "posture_lean_back",
+        "posture_upright",
+    )
+    proxemics = ("step_forward", "turn_to_participant", "step_back")
+    for k in range(int(seconds // 6) + 1):
+        at(1.0 + 6 * k, "event", utterances[k % 3])
+    for k in range(int(seconds // 10) + 1):
+        at(3.0 + 10 * k, "event", postures[k % 4])
+    for k in range(int(seconds // 15) + 1):
+        at(5.0 + 15 * k, "event", proxemics[k % 3])
+        at(6.5 + 15 * k, "event", "hold_distance")
+    for k in range(int(seconds // 8) + 1):
+        at(2.0 + 8 * k, "input", "participant_speaking", 1.0)
+        at(6.0 + 8 * k, "input", "participant_speaking", 0.0)
+    return actions
+
+
+def measure(
+    seconds: float = 60.0, seed: int | None = None, profile: bool = False
+) -> dict[str, Any]:
+    """Run the benchmark (see the module docstring) and return its figures."""
+    with tempfile.TemporaryDirectory(prefix="woz-bench-") as tmp:
+        start = time.perf_counter()
+        behaviour = load_reference(Path(tmp), seed)
+        load_ms = (time.perf_counter() - start) * 1e3
+    main = behaviour.main
+    frames = round(seconds * RATE_HZ)
+    script = _script(seconds)
+    times = np.empty(frames)
+    cpu = np.empty(frames)
+    profiler: Any = None
+    if profile:
+        from pyinstrument import Profiler
+
+        profiler = Profiler(interval=0.0005)
+        profiler.start()
+    checksum = 0.0
+    for i in range(frames):
+        t = i / RATE_HZ
+        c0 = time.thread_time()
+        t0 = time.perf_counter()
+        behaviour.feed("gaze_yaw", t, 15.0 * math.sin(0.3 * t))
+        behaviour.feed("gaze_pitch", t, 5.0 * math.sin(0.5 * t))
+        behaviour.feed("eye_yaw", t, 8.0 * math.sin(1.1 * t))
+        behaviour.feed("eye_pitch", t, 3.0 * math.sin(0.9 * t))
+        for kind, name, value in script.get(i, ()):
+            if kind == "event":
+                main.send(name, t)
+            else:
+                behaviour.feed(name, t, value)
+        pose = main.sample(t)
+        times[i] = time.perf_counter() - t0
+        cpu[i] = time.thread_time() - c0
+        checksum += float(pose.weights[0])
+    if profiler is not None:
+        profiler.stop()
+        print(profiler.output_text(unicode=False, color=False), file=sys.stderr)
+    ms = times * 1e3
+    mean = float(ms.mean())
+    p99 = float(np.percentile(ms, 99))
+    budget = 1000.0 / RATE_HZ
+    return {
+        "frame_ms_p50": round(float(np.percentile(ms, 50)), 4),
+        "frame_ms_p99": round(p99, 4),
+        "frame_ms_mean": round(mean, 4),
+        "frame_ms_max": round(float(ms.max()), 4),
+        "frame_cpu_ms_p50": round(float(np.percentile(cpu * 1e3, 50)), 4),
+        "frame_cpu_ms_p99": round(float(np.percentile(cpu * 1e3, 99)), 4),
+        "nodes": main.count_nodes(),
+        "joints": behaviour.layout.n_joints,
+        "morphs": behaviour.layout.n_morphs,
+        "frames": frames,
+        "seconds": seconds,
+        "rate_hz": RATE_HZ,
+        "load_ms": round(load_ms, 1),
+        "characters_per_core_at_90hz": round(budget / mean, 1),
+        "characters_per_core_at_90hz_p99": round(budget / p99, 1),
+        "characters_per_core_basis": "11.11 ms / frame_ms_mean (p99 variant: / frame_ms_p99)",
+        "checksum": round(checksum, 6),
+    }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the engine benchmark's arguments."""
+    parser.add_argument("--seconds", type=float, default=60.0, help="simulated seconds (60)")
+    parser.add_argument("--seed", type=int, default=None, help="behaviour seed (file's: 1)")
+    parser.add_argument("--profile", action="store_true", help="pyinstrument profile to stderr")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``woz-app bench engine``; print a table (unless ``--json``) and the JSON line."""
+    from woz_app.errors import WozError
+
+    try:
+        result = measure(float(args.seconds), args.seed, bool(getattr(args, "profile", False)))
+    except (WozError, OSError, ValueError) as exc:
+        print(f"woz-app bench engine: {exc}", file=sys.stderr)
+        return 1
+    if not getattr(args, "json", False):
+        for key, value in result.items():
+            print(f"{key:<34} {value}")
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    # python -m woz_app.bench.engine DIR: write the reference behaviour and its clips to DIR
+    import shutil
+
+    target = Path(sys.argv[1] if len(sys.argv) > 1 else "reference-behaviour")
+    generate_clips(target)
+    shutil.copy(REFERENCE, target / "behaviour.xml")
+    print(target / "behaviour.xml")

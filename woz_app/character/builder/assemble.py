@@ -1,0 +1,321 @@
+"""Build every piece of the bundled character: meshes, materials, skin weights and morphs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from woz_app.character.builder import bands, body, face, head
+from woz_app.character.builder.eyes import eye_parts, vertex_normals
+from woz_app.character.builder.mesher import RadialWarp, TriMesh, mesh_sdf
+from woz_app.character.builder.meshops import boundary_vertices, mirror_x, snap_border
+from woz_app.character.builder.rig import BONES, REST
+from woz_app.character.builder.weights import BONE_INDEX, finalise, labelled_weights
+from woz_app.motion.pose import FloatArray
+
+__all__ = ["Piece", "build_pieces"]
+
+IntArray = npt.NDArray[np.int64]
+
+
+@dataclass
+class Piece:
+    """One meshed piece with per-face material names, skin weights and morph deltas.
+
+    ``mesh`` is ``"face"`` for pieces carrying morph targets, else ``"body"``.
+    ``morphs`` maps a morph name to ``(position deltas, normal deltas)``, each ``(n, 3)``.
+    """
+
+    name: str
+    mesh: str
+    geometry: TriMesh
+    face_material: IntArray
+    materials: tuple[str, ...]
+    joints: IntArray
+    weights: FloatArray
+    morphs: dict[str, tuple[FloatArray, FloatArray]] = field(default_factory=dict)
+
+
+def _uniform(grid: tuple[FloatArray, FloatArray, FloatArray], step: float) -> list[FloatArray]:
+    return [np.arange(a.min(), a.max() + step * 0.5, step) for a in grid]
+
+
+def _swap_side(name: str) -> str:
+    if name.startswith("left"):
+        return "right" + name[4:]
+    if name.startswith("right"):
+        return "left" + name[5:]
+    return name
+
+
+def _part_piece(part: body.Part, step: float, mirror: bool, width: float) -> list[Piece]:
+    ax = _uniform(part.grid, step)
+    m = mesh_sdf(part.field, ax[0], ax[1], ax[2])
+    labels = part.material(m.positions[m.faces].mean(axis=1))
+    dense = labelled_weights(m.positions, part.labels, width=width)
+    joints, weights = finalise(dense)
+    out = [
+        Piece(
+            part.name if not mirror else "left_" + part.name,
+            "body",
+            m,
+            labels,
+            part.materials,
+            joints,
+            weights,
+        )
+    ]
+    if mirror:
+        perm = np.array([BONE_INDEX[_swap_side(b)] for b in BONES])
+        mm = mirror_x(m)
+        out.append(
+            Piece(
+                "right_" + part.name,
+                "body",
+                mm,
+                labels.copy(),
+                part.materials,
+                perm[joints],
+                weights.copy(),
+            )
+        )
+    return out
+
+
+def _dense(n: int, pairs: dict[str, FloatArray]) -> FloatArray:
+    d = np.zeros((n, len(BONES)))
+    for b, w in pairs.items():
+        d[:, BONE_INDEX[b]] += w
+    return d
+
+
+def _ss(e0: float, e1: float, x: FloatArray) -> FloatArray:
+    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
+    return np.asarray(t * t * (3.0 - 2.0 * t))
+
+
+def _head_weights(p: FloatArray, jaw: FloatArray) -> FloatArray:
+    y, z = p[:, 1], p[:, 2]
+    t = _ss(1.44, 1.5, y + 0.5 * np.maximum(z + 0.01, 0.0))
+    u = _ss(1.37, 1.43, y)
+    return _dense(
+        p.shape[0],
+        {
+            "head": t * (1.0 - jaw),
+            "jaw": t * jaw,
+            "neck": (1.0 - t) * u,
+            "upperChest": (1.0 - t) * (1.0 - u),
+        },
+    )
+
+
+def _field_morphs(
+    p: FloatArray, faces: IntArray, jaw: FloatArray, names: tuple[str, ...]
+) -> dict[str, tuple[FloatArray, FloatArray]]:
+    n0 = vertex_normals(p, faces) if faces.size else np.zeros_like(p)
+    out = {}
+    for name in names:
+        d = face.field_deltas(name, p, jaw)
+        if faces.size:
+            dn = vertex_normals(p + d, faces) - n0
+        else:
+            dn = np.zeros_like(p)
+        dn[np.linalg.norm(d, axis=1) < 1e-7] = 0.0
+        out[name] = (d, dn)
+    return out
+
+
+def _head_pieces() -> list[Piece]:
+    part = head.head_part()
+    coarse = 0.009
+    warp = RadialWarp((0.0, 1.548, 0.07), 0.042, 0.04, 0.0029, coarse)
+    lo, hi = np.array([-0.1, 1.345, -0.135]), np.array([0.1, 1.7, 0.118])
+    # the grid must cover the whole box once mapped: sample the box surface densely
+    g = np.linspace(0.0, 1.0, 12)
+    gx, gy, gz = np.meshgrid(g, g, g, indexing="ij")
+    box = lo + np.stack([gx.ravel(), gy.ravel(), gz.ravel()], axis=1) * (hi - lo)
+    cu = warp.inverse(box)
+    axes = [np.arange(cu.min(0)[i], cu.max(0)[i] + coarse, coarse) for i in range(3)]
+    m = mesh_sdf(part.field, axes[0], axes[1], axes[2], warp=warp)
+    labels = part.material(m.positions[m.faces].mean(axis=1))
+    snap_border(m, part.field, boundary_vertices(m.faces, labels, 0, 1), head.lip_region)
+    snap_border(
+        m,
+        part.field,
+        boundary_vertices(m.faces, labels, 0, 2),
+        lambda q: head.hair_thickness(q) - 0.0012,
+    )
+    keep_before = m.faces.shape[0]
+    faces_before = m.faces
+    face.cut_mouth(m)
+    # keep labels aligned with the remaining faces
+    kept = np.ones(keep_before, dtype=bool)
+    rows = {tuple(r) for r in m.faces.tolist()}
+    kept = np.array([tuple(r) in rows for r in faces_before.tolist()])
+    labels = labels[kept]
+    p = m.positions
+    jaw = face.jaw_mask(p)
+    joints, weights = finalise(_head_weights(p, jaw))
+    morphs = _field_morphs(p, m.faces, jaw, face.MORPHS)
+    return [Piece("head", "face", m, labels, part.materials, joints, weights, morphs)]
+
+
+def _eye_pieces() -> list[Piece]:
+    out: list[Piece] = []
+    _, skin = head.head_field()
+    for side, eye in ((1.0, "leftEye"), (-1.0, "rightEye")):
+        parts = eye_parts(REST[eye], side)
+        for mat, band in parts.bands:
+            n = band.positions.shape[0]
+            j, w = finalise(_dense(n, {eye: np.ones(n)}))
+            out.append(
+                Piece(
+                    f"{eye}_{mat}",
+                    "body",
+                    band,
+                    np.zeros(band.faces.shape[0], dtype=np.int64),
+                    (mat,),
+                    j,
+                    w,
+                )
+            )
+        lids = parts.lids
+        p = lids.positions
+        n = p.shape[0]
+        follow = np.where(parts.lid_upper, 0.35, 0.18) * (1.0 - parts.lid_s) ** 2
+        j, w = finalise(_dense(n, {eye: follow, "head": 1.0 - follow}))
+        centre = REST[eye]
+        base = _field_morphs(p, lids.faces, np.zeros(n), face.MORPHS)
+        n0 = vertex_normals(p, lids.faces)
+        lid_side = "blinkLeft" if side > 0 else "blinkRight"
+        morphs = {}
+        for name in face.MORPHS:
+            frac = face.LID_CLOSE.get(name, 0.0)
+            if name in ("blinkLeft", "blinkRight") and name != lid_side:
+                frac = 0.0
+            lower = face.LOWER_LID.get(name, frac if frac > 0 else 0.0)
+            ang = np.where(parts.lid_upper, frac * parts.lid_close, lower * parts.lid_close)
+            rotated = face._rot_x(p, centre, ang)
+            # a linear morph moves along the chord; push the end point out so the whole
+            # chord (every in-between weight) stays outside the eyeball
+            bulge = 1.0 / np.cos(np.abs(ang) / 2.0) + np.where(np.abs(ang) > 0, 0.012, 0.0)
+            rotated = centre + (rotated - centre) * bulge[:, None]
+            d = rotated - p + base[name][0]
+            dn = vertex_normals(p + d, lids.faces) - n0
+            dn[np.linalg.norm(d, axis=1) < 1e-7] = 0.0
+            morphs[name] = (d, dn)
+        out.append(
+            Piece(
+                f"{eye}_lids",
+                "face",
+                lids,
+                np.zeros(lids.faces.shape[0], dtype=np.int64),
+                ("skin",),
+                j,
+                w,
+                morphs,
+            )
+        )
+        brow = face.brow_mesh(skin, side)
+        bp = brow.positions
+        j, w = finalise(_dense(bp.shape[0], {"head": np.ones(bp.shape[0])}))
+        out.append(
+            Piece(
+                f"{eye}_brow",
+                "face",
+                brow,
+                np.zeros(brow.faces.shape[0], dtype=np.int64),
+                ("brows",),
+                j,
+                w,
+                _field_morphs(bp, brow.faces, np.zeros(bp.shape[0]), face.MORPHS),
+            )
+        )
+    return out
+
+
+def _mouth_pieces() -> list[Piece]:
+    out: list[Piece] = []
+    for lower in (False, True):
+        t = face.teeth_mesh(lower)
+        n = t.positions.shape[0]
+        jaw = np.full(n, 1.0 if lower else 0.0)
+        bone = "jaw" if lower else "head"
+        j, w = finalise(_dense(n, {bone: np.ones(n)}))
+        morphs = {}
+        for name in face.MORPHS:
+            d = face._jaw(t.positions, _JAW_DEG.get(name, 0.0), jaw)
+            morphs[name] = (d, np.zeros_like(d))
+        out.append(
+            Piece(
+                "teeth_lower" if lower else "teeth_upper",
+                "face",
+                t,
+                np.zeros(t.faces.shape[0], dtype=np.int64),
+                ("teeth",),
+                j,
+                w,
+                morphs,
+            )
+        )
+    c = face.cavity_mesh()
+    n = c.positions.shape[0]
+    jaw = 0.7 * (1.0 - face.upper_lip(c.positions))
+    j, w = finalise(_dense(n, {"jaw": jaw, "head": 1.0 - jaw}))
+    morphs = {}
+    for name in face.MORPHS:
+        d = face._jaw(c.positions, _JAW_DEG.get(name, 0.0), jaw)
+        morphs[name] = (d, np.zeros_like(d))
+    out.append(
+        Piece(
+            "mouth", "face", c, np.zeros(c.faces.shape[0], dtype=np.int64), ("mouth",), j, w, morphs
+        )
+    )
+    return out
+
+
+_JAW_DEG = {
+    "aa": 13.0,
+    "ih": 4.0,
+    "ee": 3.0,
+    "oh": 9.0,
+    "ou": 4.0,
+    "happy": 1.5,
+    "surprised": 8.0,
+    "lipBite": 1.0,
+}
+
+
+def _band_pieces() -> list[Piece]:
+    """Collar and hem bands of the sweater."""
+    sweater = body.sweater_part()
+    out = []
+    raw = sweater.field.body  # type: ignore[attr-defined]
+    collar = bands.ring_tube(
+        bands.neck_ring(raw, 0.0475, (0.0, -0.02), 48), 0.0095, 8, outward=0.001
+    )
+    hem_ring = bands.section_ring(raw, 0.937, (0.0, -0.01), 64)
+    hem = bands.ring_tube(hem_ring, 0.0088, 8, outward=-0.001)
+    for name, m in (("collar", collar), ("hem", hem)):
+        dense = labelled_weights(m.positions, sweater.labels, width=0.5)
+        j, w = finalise(dense)
+        out.append(
+            Piece(name, "body", m, np.zeros(m.faces.shape[0], dtype=np.int64), ("sweater",), j, w)
+        )
+    return out
+
+
+def build_pieces() -> list[Piece]:
+    """Build every piece of the character (deterministic)."""
+    pieces: list[Piece] = []
+    pieces += _part_piece(body.sweater_part(), 0.019, False, 0.5)
+    pieces += _band_pieces()
+    pieces += _part_piece(body.trousers_part(), 0.022, False, 0.5)
+    pieces += _part_piece(body.shoe_part(), 0.011, True, 0.5)
+    pieces += _part_piece(body.hand_part(), 0.0053, True, 0.4)
+    pieces += _head_pieces()
+    pieces += _eye_pieces()
+    pieces += _mouth_pieces()
+    return pieces

@@ -1,0 +1,119 @@
+"""Generate the tag reference of ``docs/behaviour-language.md`` from the schema.
+
+``python -m woz_app.motion.xmlfile.docgen docs/behaviour-language.md`` rewrites the part of the
+file between the ``BEGIN``/``END GENERATED`` markers; a test checks it is current.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+from woz_app.motion.xmlfile.schema import Attr, TagSpec
+from woz_app.motion.xmlfile.tags import SPECS
+from woz_app.motion.xmlfile.values import RandomValue
+
+__all__ = ["BEGIN", "END", "render_reference", "update_file"]
+
+BEGIN = "<!-- BEGIN GENERATED TAG REFERENCE (python -m woz_app.motion.xmlfile.docgen FILE) -->"
+END = "<!-- END GENERATED TAG REFERENCE -->"
+
+_CATEGORIES = (
+    ("primitive", "Primitives"),
+    ("signal", "Signals"),
+    ("transform", "Transforms"),
+    ("combiner", "Combiners"),
+    ("sequence", "Sequences and loops"),
+    ("choice", "Choices and state machines"),
+    ("analysis", "Analysis: motion graphs and PCA"),
+    ("reference", "References"),
+)
+
+
+def _default(attr: Attr) -> str:
+    if attr.required:
+        return "**required**"
+    value: Any = attr.default
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, tuple):
+        return " ".join(f"{v:g}" for v in value) if value else "(none)"
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, RandomValue):
+        return str(value)
+    return str(value)
+
+
+def _extras(attr: Attr) -> str:
+    out = []
+    if attr.random:
+        out.append("random")
+    if attr.signal:
+        out.append("signal")
+    return ", ".join(out)
+
+
+def _attr_table(attrs: tuple[Attr, ...]) -> list[str]:
+    lines = [
+        "| attribute | type | default | units | also accepts | meaning |",
+        "|---|---|---|---|---|---|",
+    ]
+    for a in attrs:
+        lines.append(
+            f"| `{a.name}` | {a.kind.type_name} | {_default(a)} | {a.units or ''} | "
+            f"{_extras(a)} | {a.doc} |"
+        )
+    return lines
+
+
+def _tag(spec: TagSpec) -> list[str]:
+    lines = [f"### `<{spec.tag}>`", "", spec.doc, ""]
+    if spec.attrs:
+        lines += [*_attr_table(spec.attrs), ""]
+    if spec.children.max == 0:
+        lines.append("Children: none.")
+    else:
+        what = re.sub(r"(<\w+>)", r"`\1`", spec.children.doc)
+        lines.append(f"Children: {spec.children.describe_count()} — {what}.")
+    if spec.child_attrs:
+        lines += ["", "Per-child parameters (attributes on its children):", ""]
+        lines += _attr_table(spec.child_attrs)
+    if spec.example:
+        lines += ["", "```xml", spec.example, "```"]
+    lines.append("")
+    return lines
+
+
+def render_reference() -> str:
+    """Return the generated Markdown reference of every tag (between the markers)."""
+    lines = [BEGIN, ""]
+    for key, title in _CATEGORIES:
+        specs = [s for s in SPECS.values() if s.category == key]
+        if not specs:
+            continue
+        lines += [f"## {title}", ""]
+        for spec in specs:
+            lines += _tag(spec)
+    lines.append(END)
+    return "\n".join(lines)
+
+
+def update_file(path: Path) -> bool:
+    """Rewrite the generated part of ``path``; return whether it changed."""
+    text = path.read_text(encoding="utf-8")
+    start, end = text.index(BEGIN), text.index(END) + len(END)
+    new = text[:start] + render_reference() + text[end:]
+    if new == text:
+        return False
+    path.write_text(new, encoding="utf-8")
+    return True
+
+
+if __name__ == "__main__":
+    for name in sys.argv[1:]:
+        update_file(Path(name))
