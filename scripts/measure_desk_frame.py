@@ -22,20 +22,29 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--size", default="640x480")
-    parser.add_argument("--samples", type=int, default=4, help="MSAA samples of the GL widget")
+    parser.add_argument(
+        "--samples",
+        type=int,
+        default=None,
+        help="MSAA samples of the GL widget (default: the desk's choice)",
+    )
+    parser.add_argument(
+        "--shadows", choices=("auto", "on", "off"), default="auto", help="key-light shadows"
+    )
+    parser.add_argument("--framing", choices=("conversation", "full"), default="conversation")
+    parser.add_argument("--character", type=Path, default=None)
     args = parser.parse_args()
     from woz_app.render import ensure_gl_platform
 
     ensure_gl_platform(qt=True)
-    from PySide6.QtWidgets import QApplication
+    from woz_app.app import prepare_qt
 
-    from woz_app.gui.surface import install_default_surface_format
-
-    install_default_surface_format(args.samples)
-    qapp = QApplication([])
+    qapp = prepare_qt([], gl_samples=args.samples)
     width, height = (int(v) for v in args.size.split("x"))
     with tempfile.TemporaryDirectory() as tmp:
-        desk = build_desk(DeskOptions(sessions_dir=Path(tmp)))
+        desk = build_desk(
+            DeskOptions(sessions_dir=Path(tmp), framing=args.framing, character=args.character)
+        )
         view = desk.window.view
         view.setFixedSize(width, height)
         desk.window.show()
@@ -48,6 +57,12 @@ def main() -> None:
         if renderer is None:
             raise SystemExit(f"view failed: {view.failure}")
         renderer.finish = True
+        from pyrender.constants import RenderFlags
+
+        if args.shadows != "auto":
+            on = args.shadows == "on"
+            renderer.flags = RenderFlags.SHADOWS_DIRECTIONAL if on else RenderFlags.NONE
+        shadows = bool(renderer.flags & RenderFlags.SHADOWS_DIRECTIONAL)
         draw_ms: list[float] = []
         sample_ms: list[float] = []
         deform_ms: list[float] = []
@@ -66,7 +81,8 @@ def main() -> None:
         desk.close()
     q = statistics.quantiles(draw_ms, n=100)
     print(
-        f"view {width}x{height}, {args.samples}x MSAA, {len(draw_ms)} frames in {elapsed:.1f} s "
+        f"view {width}x{height}, {view.samples}x MSAA, shadows {'on' if shadows else 'off'}, "
+        f"{args.framing} framing, {len(draw_ms)} frames in {elapsed:.1f} s "
         f"({len(draw_ms) / elapsed:.1f} fps reached; timer {desk.loop._timer.interval()} ms)"
     )
     print(

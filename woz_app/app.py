@@ -25,17 +25,18 @@ from types import TracebackType
 from typing import TYPE_CHECKING
 
 from woz_app import __version__
-from woz_app.control import DeskConfig, DeskController, Level, idle_motion
+from woz_app.control import ClipLayer, ClipPlayer, DeskConfig, DeskController, Level
 from woz_app.errors import WozError
 from woz_app.render import ensure_gl_platform
-from woz_app.session import SessionClock
+from woz_app.session import Clock, SessionClock
 
 if TYPE_CHECKING:
     from PySide6.QtWidgets import QApplication
 
+    from woz_app.character.model import Character
     from woz_app.gui.desk_window import DeskWindow
     from woz_app.gui.frame_loop import FrameLoop
-    from woz_app.motion import Motion
+    from woz_app.motion import ClipData, Motion
     from woz_app.render.scene import Drawable
 
 __all__ = [
@@ -44,7 +45,9 @@ __all__ = [
     "build_desk",
     "character_behaviour",
     "default_motion",
+    "desk_clips",
     "git_revision",
+    "load_desk_character",
     "prepare_qt",
     "resolve_character",
     "run_desk",
@@ -74,7 +77,10 @@ class DeskOptions:
     utterances
         Utterance library folder (recorded with its hash in ``session.json``).
     gl_samples
-        Multisampling of the GL views (0 = off; software GL runs about twice as fast without).
+        Multisampling of the GL views (0 = off); ``None`` (default): 4 with hardware OpenGL,
+        off under software GL (Mesa llvmpipe), which runs about twice as fast without.
+    framing
+        The views' initial camera: ``conversation`` (head and torso) or ``full``.
     """
 
     character: Path | None = None
@@ -82,8 +88,9 @@ class DeskOptions:
     rate_hz: float = 90.0
     participant_screen: int | None = None
     seed: int | None = None
-    gl_samples: int = 4
+    gl_samples: int | None = None
     utterances: Path | None = None
+    framing: str = "conversation"
 
 
 @dataclass(slots=True)
@@ -94,7 +101,8 @@ class Desk:
     window: DeskWindow
     controller: DeskController
     loop: FrameLoop
-    animation_clock: SessionClock
+    animation_clock: Clock
+    clip_player: ClipPlayer
 
     def close(self) -> None:
         """Close the window (which stops the loop and any session)."""
@@ -118,40 +126,83 @@ def git_revision(root: Path = REPO_ROOT) -> str | None:
     return out.stdout.strip() or None
 
 
-def prepare_qt(argv: list[str] | None = None, gl_samples: int = 4) -> QApplication:
+def prepare_qt(argv: list[str] | None = None, gl_samples: int | None = None) -> QApplication:
     """Choose the GL platform, install the surface format and return the ``QApplication``.
 
-    An existing ``QApplication`` is returned as it is (its surface format was set before).
+    ``gl_samples``: multisampling of the views; ``None`` chooses it: 4× with hardware OpenGL,
+    off under software GL (it costs about half the frame rate there; the renderer is probed
+    with a throw-away context).  An existing ``QApplication`` is returned as it is (its
+    surface format was set before).
     """
     ensure_gl_platform(qt=True)
     from PySide6.QtWidgets import QApplication
 
-    from woz_app.gui.surface import install_default_surface_format
+    from woz_app.gui.surface import (
+        install_default_surface_format,
+        is_software_renderer,
+        probe_gl_renderer,
+    )
     from woz_app.gui.theme import apply_dark_theme
 
     existing = QApplication.instance()
     if isinstance(existing, QApplication):
         return existing
-    install_default_surface_format(gl_samples)
+    install_default_surface_format(4 if gl_samples is None else gl_samples)
     app = QApplication(argv if argv is not None else sys.argv[:1])
     app.setApplicationName("woz-app")
     app.setApplicationVersion(__version__)
     apply_dark_theme(app)
+    if gl_samples is None:
+        renderer = probe_gl_renderer()
+        if is_software_renderer(renderer):
+            _log.info("software OpenGL (%s): multisampling off", renderer)
+            install_default_surface_format(0)
     return app
 
 
-def _drawable_factory(
-    character: Path | None, report: Callable[[str], object]
-) -> Callable[[], Drawable]:
+def load_desk_character(
+    path: Path | None, report: Callable[[str], object]
+) -> tuple[Character | None, Callable[[], Drawable]]:
+    """Load the character at ``path`` once; return it and a drawable factory for the views.
+
+    Each view (GL context) gets its own drawable of the same loaded character.  A missing or
+    broken character is reported and the stand-in figure is drawn (``None`` is returned).
+    """
     from woz_app.render.figure import PrimitiveFigure
-    from woz_app.render.loading import load_drawable
+
+    if path is None:
+        return None, PrimitiveFigure
+    try:
+        if not path.exists():
+            raise FileNotFoundError(f"{path} does not exist")
+        from woz_app.character.character_file import load_character
+        from woz_app.render.character_mesh import CharacterMesh
+
+        character = load_character(path)
+        CharacterMesh(character)  # builds the meshes once: a broken file fails here, not per view
+    except (WozError, OSError, ValueError) as exc:
+        report(f"The character cannot be loaded ({exc}); showing the stand-in figure.")
+        return None, PrimitiveFigure
+    return character, lambda: CharacterMesh(character)
+
+
+def desk_clips(character: Character | None, report: Callable[[str], object]) -> dict[str, ClipData]:
+    """Return the character's clips for the clip panel (its own and ``[clips]`` files).
+
+    Clip files that fail to load are reported and left out.
+    """
+    if character is None:
+        return {}
+    from woz_app.character.clip_files import character_clips_all
 
     try:
-        load_drawable(character)
-    except (WozError, OSError) as exc:
-        report(f"The character cannot be loaded ({exc}); showing the stand-in figure.")
-        return PrimitiveFigure
-    return lambda: load_drawable(character)
+        clips, problems = character_clips_all(character)
+    except (WozError, OSError, ValueError) as exc:
+        report(f"The character's clips cannot be loaded ({exc}).")
+        return {}
+    for problem in problems:
+        report(f"A clip of the character cannot be loaded: {problem}")
+    return clips
 
 
 def resolve_character(character: Path | None) -> Path | None:
@@ -186,22 +237,21 @@ def character_behaviour(character: Path | None) -> Path | None:
     return fallback if fallback.is_file() else None
 
 
-def default_motion(behaviour: Path | None, report: Callable[[str], object]) -> Motion:
+def default_motion(
+    behaviour: Path | None,
+    report: Callable[[str], object],
+    character: Character | None = None,
+    seed: int | None = None,
+) -> Motion:
     """Return the behaviour's ``main`` motion, or the built-in idle motion without one.
 
-    A behaviour that cannot be loaded is reported (with the file's own message) and the idle
-    motion runs instead, so the desk always starts.
+    ``src=`` clip files are loaded with the character package's loaders fitted to
+    ``character``'s skeleton.  A behaviour that cannot be loaded is reported (with the file's
+    own message) and the idle motion runs instead, so the desk always starts.
     """
-    if behaviour is None:
-        return idle_motion()
-    from woz_app.character.clip_files import clip_loaders
-    from woz_app.motion import ClipLoaders, load_behaviour
+    from woz_app.control import load_character_motion
 
-    try:
-        return load_behaviour(behaviour, loaders=ClipLoaders(clip_loaders())).main
-    except (WozError, OSError, ValueError) as exc:
-        report(f"The behaviour {behaviour} cannot be loaded ({exc}); the idle motion runs.")
-        return idle_motion()
+    return load_character_motion(behaviour, character, report, seed)
 
 
 def build_desk(
@@ -209,6 +259,7 @@ def build_desk(
     *,
     wall_clock: Callable[[], datetime] = datetime.now,
     session_clock: SessionClock | None = None,
+    animation_clock: Clock | None = None,
 ) -> Desk:
     """Build the desk (window not shown, loop not started).
 
@@ -220,25 +271,37 @@ def build_desk(
         Local time for session folder names.
     session_clock
         The clock sessions use (default: a fresh :class:`SessionClock`).
+    animation_clock
+        The clock the frame loop samples the motion at, started (default: a fresh, started
+        :class:`SessionClock`; tests pass a :class:`~woz_app.session.ManualClock`).
     """
     app = prepare_qt(gl_samples=options.gl_samples)
     from woz_app.gui.desk_window import DeskWindow
     from woz_app.gui.frame_loop import FrameLoop
 
     messages: list[str] = []
-    character = resolve_character(options.character)
-    try:
-        behaviour = character_behaviour(character)
-    except (WozError, OSError) as exc:
-        messages.append(f"The character settings cannot be read ({exc}).")
+    character_path = resolve_character(options.character)
+    character, factory = load_desk_character(character_path, messages.append)
+    behaviour: Path | None
+    if character is not None:
+        from woz_app.control import behaviour_path
+
+        folder = character_path if character_path is not None and character_path.is_dir() else None
+        behaviour = behaviour_path(character, folder)
+    else:
         behaviour = None
-    factory = _drawable_factory(character, messages.append)
-    motion = default_motion(behaviour, messages.append)
+    motion = default_motion(behaviour, messages.append, character, options.seed)
+    clips = desk_clips(character, messages.append)
+    from woz_app.render.framing import STAND_IN, heights_of
+
+    heights = heights_of(character) if character is not None else STAND_IN
     config = DeskConfig(
         sessions_dir=options.sessions_dir,
         app_version=__version__,
         git_revision=git_revision(),
-        character=character if character is not None and character.exists() else None,
+        character=character_path
+        if character_path is not None and character_path.exists()
+        else None,
         behaviour=behaviour,
         utterances=options.utterances,
         seed=options.seed,
@@ -246,11 +309,16 @@ def build_desk(
     controller = DeskController(config, session_clock or SessionClock(), wall_clock)
     for text in messages:
         controller.report(Level.ERROR, text, "character")
-    animation_clock = SessionClock()
-    animation_clock.start()
-    loop = FrameLoop(motion, animation_clock.now, controller, options.rate_hz)
-    window = DeskWindow(controller, loop, factory)
-    return Desk(app, window, controller, loop, animation_clock)
+    if animation_clock is None:
+        animation_clock = SessionClock()
+        animation_clock.start()
+    layer = ClipLayer(motion, clips=clips.values())
+    player = ClipPlayer(layer, clips, controller.log_gesture)
+    loop = FrameLoop(layer, animation_clock.now, controller, options.rate_hz)
+    window = DeskWindow(
+        controller, loop, factory, clip_player=player, figure=heights, framing=options.framing
+    )
+    return Desk(app, window, controller, loop, animation_clock, player)
 
 
 def run_desk(options: DeskOptions) -> int:

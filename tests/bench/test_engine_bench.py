@@ -55,7 +55,7 @@ def test_reference_behaviour_checks_and_is_deterministic(
     shutil.copy(REFERENCE, tmp_path / "behaviour.xml")
     assert main(["check", str(tmp_path / "behaviour.xml")]) == 0
     out = capsys.readouterr().out
-    assert "inputs: eye_pitch, eye_yaw, gaze_pitch, gaze_yaw, participant_speaking" in out
+    assert "inputs: eye_pitch, eye_yaw, participant_head, participant_speaking" in out
     a = load_reference(tmp_path / "a")
     b = load_reference(tmp_path / "b")
     for i in range(0, 300, 7):

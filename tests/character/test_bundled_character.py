@@ -404,3 +404,55 @@ def test_behaviour_file_idles_and_blinks():
     assert min(blinks) == 0.0
     pose = main.sample(1.0)
     assert _angle(Rotation.from_quat(pose.rotation("leftUpperArm")), BASE["leftUpperArm"]) < 3
+
+
+@pytest.mark.parametrize("name,t", [("step_forward", 0.4), ("turn_left", 1.0), ("wave", 1.2)])
+def test_builder_kinematics_agree_with_the_loader(character, name, t):
+    """The foot-planting checks use the builder's FK; it must match the real skeleton."""
+    clip = load_clip_json(ADA / "clips" / f"{name}.clip.json")
+    rots, _, _, pose = _clip_rotations(clip, t)
+    mine = forward(rots)
+    mats = character.skeleton.pose_globals(pose)
+    for bone in ("leftFoot", "rightToes", "rightHand", "head", "leftIndexDistal"):
+        node = character.humanoid[bone]
+        if isinstance(node, str):
+            node = character.skeleton.index[node]
+        np.testing.assert_allclose(mats[node][:3, 3], mine[bone][0], atol=2e-4)
+
+
+@pytest.mark.slow
+def test_build_is_deterministic_and_committed(tmp_path):
+    from woz_app.character.builder import build_character
+
+    glb = build_character(tmp_path)
+    assert glb.read_bytes() == (ADA / "ada.glb").read_bytes()
+    for f in (tmp_path / "clips").iterdir():
+        assert f.read_bytes() == (ADA / "clips" / f.name).read_bytes(), f.name
+    assert (tmp_path / "character.toml").read_bytes() == (ADA / "character.toml").read_bytes()
+    for name in ("behaviour.xml", "README.md"):
+        assert (tmp_path / name).read_bytes() == (ADA / name).read_bytes(), name
+
+
+def test_passes_woz_app_check(capsys):
+    from woz_app.cli import main
+
+    assert main(["check", str(ADA)]) == 0
+    assert main(["check", str(ADA / "behaviour.xml")]) == 0
+    capsys.readouterr()
+
+
+def test_woz_app_inspect_reports_the_character(capsys):
+    from woz_app.cli import main
+
+    capsys.readouterr()
+    assert main(["inspect", str(ADA), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(HUMANOID_BONES) <= set(doc["humanoid"])
+    assert REQUIRED_MORPHS <= set(doc["morphs"])
+    assert set(CLIPS) <= set(doc["clips"])
+    lo, hi = np.array(doc["bounds"])
+    assert abs(lo[1]) < 0.005 and 1.64 < hi[1] < 1.72
+    assert 15_000 <= doc["vertices"] <= 32_000
+    assert main(["inspect", str(ADA), "--json", "--clip", "wave", "--time", "1.2"]) == 0
+    waving = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert waving["bounds"][1][1] > hi[1] + 0.1  # the hand goes up above the head

@@ -10,6 +10,7 @@ import pytest
 
 from tests.motion.xml_samples import CATALOGUE, DESIGN_EXAMPLE
 from woz_app.cli import main
+from woz_app.motion import parse_behaviour
 
 
 @pytest.fixture
@@ -34,7 +35,8 @@ def test_ok(good: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", str(good)]) == 0
     out = capsys.readouterr().out
     lines = out.strip().splitlines()
-    assert lines[0] == f"OK {good}: 28 definitions, inputs: gaze_yaw, pitch"
+    count = len(parse_behaviour(CATALOGUE).definitions)
+    assert lines[0] == f"OK {good}: {count} definitions, inputs: gaze_yaw, pitch"
     assert lines[1].startswith(f"note {good}: defined but not used by main: added, blended")
 
 

@@ -248,6 +248,32 @@ def test_soak_transition_state_stays_bounded() -> None:
     assert len(choice.__dict__) < 20
 
 
+def test_soak_memory_does_not_grow() -> None:
+    import tracemalloc
+
+    top = behaviour(2)
+    t, dt = 0.0, 1 / 30
+
+    def advance(frames: int) -> None:
+        nonlocal t
+        for i in range(frames):
+            if i % 45 == 0:
+                top.send("wave", t)
+            top(t)
+            t += dt
+
+    advance(2000)
+    tracemalloc.start()
+    try:
+        advance(1000)
+        base, _ = tracemalloc.get_traced_memory()
+        advance(10_000)
+        grown, _ = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert grown - base < 100_000  # bytes: nothing accumulates per switch
+
+
 def test_accumulate_root_starts_clips_where_the_last_one_ended() -> None:
     step = Keyframes.from_keys(
         root_position=[(0, [0, 0, 0]), (1, [0, 0, 1])],  # one metre forward per cycle
@@ -269,3 +295,23 @@ def test_accumulate_root_starts_clips_where_the_last_one_ended() -> None:
     assert c(2.4).root_position[2] == pytest.approx(1.9, abs=0.02)
     assert c.current == "stand"
     assert c(3.0).root_position[2] == pytest.approx(1.9, abs=0.02)  # stands where it stopped
+
+
+def test_switch_keeps_the_outgoing_velocity() -> None:
+    """The captured source carries the outgoing velocity: no kink at the switch."""
+    turn = Keyframes.from_keys(
+        rotations={"head": [(0, euler(0, 0)), (4, euler(0, 90))]},
+        interpolation="linear",
+        name="turn",
+    )  # 22.5°/s, 0.25° per frame
+    hold = Keyframes.from_keys(rotations={"head": [(0, euler(0, 20))]}, name="hold")
+    c = Choice([turn, hold], blend=0.5)
+    poses = run(c, 0, 1.0)
+    c.send("hold", 1.0)
+    poses += run(c, 1.0, 1.1)
+    steps = [
+        float(np.degrees(quat.angle(p.rotation("head"), q.rotation("head"))))
+        for p, q in itertools.pairwise(poses)
+    ]
+    before, after = steps[85], steps[91]
+    assert after == pytest.approx(before, rel=0.2)

@@ -16,6 +16,7 @@ from woz_app.motion import (
     MotionError,
     MultiBlend,
     Override,
+    Scale,
     Subtract,
     Zero,
     quat,
@@ -190,3 +191,32 @@ def test_moving_a_shared_child_moves_every_parent() -> None:
     second = Add(shared, custom)  # moves `shared` onto an extended layout
     assert first.layout is second.layout is shared.layout
     assert_pose_close(first(0.5), Add(nod(), sway())(0.5), channels=False)
+
+
+@st.composite
+def trees(draw: st.DrawFn, depth: int = 2):  # type: ignore[no-untyped-def]
+    """A random composition of clips with every combinator and the space transforms."""
+    if depth == 0 or draw(st.booleans()):
+        return draw(clips())
+    kind = draw(st.sampled_from(["add", "sub", "blend", "multi", "over", "scale"]))
+    a, b = draw(trees(depth - 1)), draw(trees(depth - 1))
+    if kind == "add":
+        return Add(a, b)
+    if kind == "sub":
+        return Subtract(a, b)
+    if kind == "blend":
+        return Blend(a, b, draw(st.floats(0, 1)))
+    if kind == "multi":
+        return MultiBlend([a, b], draw(st.lists(st.floats(0, 3), min_size=2, max_size=2)))
+    if kind == "over":
+        return Override(a, b)
+    return Scale(a, draw(st.floats(-2, 2)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(trees(), times_st)
+def test_unit_quaternions_through_any_composition(m, t: float) -> None:  # type: ignore[no-untyped-def]
+    p = m(t)
+    assert_unit(p, atol=1e-9)
+    assert np.all(np.isfinite(p.weights)) and np.all(np.isfinite(p.root_position))
+    assert m.random_access

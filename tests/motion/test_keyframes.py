@@ -239,3 +239,35 @@ def test_layout_extends_with_custom_names() -> None:
     k = Keyframes.from_keys(weights={"myCustomMorph": [(0, 0.5)]})
     assert "myCustomMorph" in k.layout.morph_index
     assert k(0).weight("myCustomMorph") == 0.5
+
+
+def test_mixed_time_groups_match_separate_clips() -> None:
+    """Shared and distinct key times, every channel kind and interpolation, in one clip."""
+    rng = np.random.default_rng(8)
+    common = np.linspace(0, 2, 7)
+    rotations, weights = {}, {}
+    for k, j in enumerate(HUMANOID_BONES[:10]):
+        times = common if k % 2 else np.unique(np.sort(rng.uniform(0, 2, size=5)))
+        interp = [Interpolation.CUBIC, Interpolation.LINEAR, Interpolation.STEP][k % 3]
+        rotations[j] = Track(times, quat.exp(rng.normal(scale=0.5, size=(len(times), 3))), interp)
+    for k, m in enumerate(["aa", "oh", "blink", "happy", "sad"]):
+        times = common if k % 2 else np.unique(np.sort(rng.uniform(0, 2, size=4)))
+        weights[m] = Track(times, rng.random(len(times)))
+    root_p = Track(np.array([0.0, 0.7, 1.9]), rng.normal(size=(3, 3)))
+    root_r = Track(common, quat.exp(rng.normal(scale=0.3, size=(7, 3))), Interpolation.LINEAR)
+    clip = ClipData("mixed", rotations, weights, root_p, root_r)
+    together = Keyframes(clip)
+    assert together._sampler.n_groups >= 3
+    for t in np.linspace(-0.3, 2.3, 27):
+        p = together(float(t))
+        for j, tr in rotations.items():
+            alone = Keyframes(ClipData(j, {j: tr}))(float(t)).rotation(j)
+            assert 1 - abs(np.dot(p.rotation(j), alone)) < 1e-12, j
+        for m, tr in weights.items():
+            assert p.weight(m) == pytest.approx(
+                Keyframes(ClipData(m, weights={m: tr}))(t).weight(m)
+            )
+        rp = Keyframes(ClipData("p", root_position=root_p))(float(t)).root_position
+        rr = Keyframes(ClipData("r", root_rotation=root_r))(float(t)).root_rotation
+        np.testing.assert_allclose(p.root_position, rp, atol=1e-12)
+        assert 1 - abs(np.dot(p.root_rotation, rr)) < 1e-12

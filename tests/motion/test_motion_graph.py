@@ -148,3 +148,49 @@ def test_real_walk_capture_loops_through_its_gait(testdata) -> None:  # type: ig
     for i in range(1, 20 * 30):
         end = graph.sample(i / 30).root_position
     assert float(np.linalg.norm((end - start)[[0, 2]])) > 10.0  # keeps walking, 20 s
+
+
+def test_xml_motion_graph_routes_on_events() -> None:
+    from woz_app.motion import parse_behaviour
+
+    def keys(phase: float, amp: float) -> str:
+        out = []
+        for t in np.linspace(0.0, 4.0, 41):
+            x, y = amp * math.sin(math.pi * t + phase), amp * math.cos(math.pi * t + phase)
+            out.append(f'<Key t="{t:.2f}" joint="head" euler="{x:.4f} 0 0"/>')
+            out.append(f'<Key t="{t:.2f}" joint="spine" euler="0 {y:.4f} 0"/>')
+        return "".join(out)
+
+    text = f"""<Behaviour version="1">
+  <MotionGraph name="main" threshold="5" mode="event" blend="0.3">
+    <Keyframes name="calm">{keys(0.0, 10.0)}</Keyframes>
+    <Keyframes name="lively">{keys(0.3, 11.0)}</Keyframes>
+  </MotionGraph>
+</Behaviour>"""
+    b = parse_behaviour(text)
+    graph = b.main
+    assert isinstance(graph, MotionGraph) and graph.transitions
+    clips = walk(graph, 12.0, {180: "lively"})
+    assert set(clips[:180]) == {0} and clips[-1] == 1
+    again = b["main"]  # a fresh copy shares the analysis, not the walk
+    assert isinstance(again, MotionGraph) and again.transitions is graph.transitions
+    assert again.current_clip == 0
+
+
+def test_joint_weights() -> None:
+    # the clips differ only in the spine: ignoring the spine makes them identical
+    a, b = sway("a", 0.0, 10.0), sway("b", 0.0, 10.0)
+    b2 = Keyframes.from_keys(
+        rotations={
+            "head": [(t, a.sample(t).rotation("head")) for t in np.linspace(0, 4, 41)],
+            "spine": [(t, quat.from_euler([0, 40, 0])) for t in np.linspace(0, 4, 41)],
+        },
+        name="b2",
+    )
+    del b
+    plain = [tr for tr in find_transitions([a, b2], threshold=5.0) if tr.source != tr.target]
+    weighted = find_transitions([a, b2], threshold=5.0, joint_weights={"spine": 0.0})
+    assert not plain
+    assert [tr for tr in weighted if tr.source != tr.target]
+    with pytest.raises(MotionError):
+        find_transitions([a], joint_weights={"head": -1.0})

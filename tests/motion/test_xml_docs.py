@@ -77,4 +77,51 @@ def test_examples_load(tag: str, tmp_path: Path) -> None:
     text = '<Behaviour version="1">\n' + "\n".join(body) + "\n</Behaviour>"
     behaviour = parse_behaviour(text, base_dir=tmp_path)
     for name in defined:
-        behaviour[name].sample(0.5)
+        if SPECS[tag].produces == "signal":
+            behaviour.signal(name).sample(0.5)
+        else:
+            behaviour[name].sample(0.5)
+
+
+def test_every_complete_file_in_the_doc_loads() -> None:
+    text = DOC.read_text(encoding="utf-8")
+    blocks = re.findall(r"```xml\n(.*?)```", text, flags=re.S)
+    files = [b for b in blocks if b.lstrip().startswith("<Behaviour")]
+    assert len(files) >= 5
+    for block in files:
+        behaviour = parse_behaviour(block)
+        for i in range(90):
+            behaviour.main.sample(i / 30)
+
+
+def _recipe(word: str) -> str:
+    text = DOC.read_text(encoding="utf-8")
+    blocks = re.findall(r"```xml\n(.*?)```", text, flags=re.S)
+    return next(b for b in blocks if b.lstrip().startswith("<Behaviour") and word in b)
+
+
+def test_recipe_utterance_plays_once_and_returns() -> None:
+    m = parse_behaviour(_recipe('name="greeting"')).main
+    peak = 0.0
+    for i in range(0, 5 * 90):
+        t = i / 90
+        if i == 90:
+            m.send("greeting", t)
+        pose = m.sample(t)
+        if t < 1.0:
+            assert pose.weight("aa") == 0.0
+        elif t < 2.0:
+            peak = max(peak, pose.weight("aa"))
+    assert peak > 0.5
+    assert pose.weight("aa") == 0.0 and pose.weight("oh") == 0.0
+
+
+def test_recipe_posture_follows_events() -> None:
+    from woz_app.motion import quat
+
+    m = parse_behaviour(_recipe("participant_leans")).main
+    m.sample(0.0)
+    m.send("participant_leans", 0.5)
+    for i in range(1, 4 * 90):
+        pose = m.sample(0.5 + i / 90)
+    assert float(quat.angle(pose.rotation("spine"), quat.from_euler([8, 0, 0]))) < 1e-6

@@ -165,7 +165,9 @@ def test_feed_reaches_every_instance_and_unknown_inputs_are_ignored() -> None:
 
 def test_signal_instance_reads_inputs_at_its_own_time() -> None:
     b = parse_behaviour(doc('<Input name="x" default="2"/>\n<Zero name="main"/>'))
-    signal = b["x"]
+    signal = b.signal("x")
+    with pytest.raises(KeyError, match="is a signal"):
+        b["x"]
     b.feed("x", 1.0, 5.0)
     assert signal.sample(0.5) == 2.0
     assert signal.sample(1.5) == 5.0
@@ -279,7 +281,10 @@ def test_catalogue_uses_every_tag_and_runs_with_events() -> None:
         pose = m.sample(t)
         assert np.allclose(np.linalg.norm(pose.rotations, axis=1), 1.0)
     for name in sorted(b.names):
-        b[name]  # every definition instantiates on its own
+        if name in ("ramp", "half", "gaze_yaw"):
+            b.signal(name).sample(1.0)
+        else:
+            b[name].sample(1.0)  # every definition instantiates on its own
 
 
 def test_load_behaviour_missing_file(tmp_path) -> None:  # type: ignore[no-untyped-def]

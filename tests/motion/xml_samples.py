@@ -37,6 +37,10 @@ CATALOGUE = """<Behaviour version="1" seed="3">
   <Const name="half" value="0.5"/>
   <Input name="gaze_yaw" default="5"/>
   <Procedural name="gaze" function="look" joints="neck head" yaw="$gaze_yaw" pitch="$pitch"/>
+  <LookAt name="look" target="1 1.6 2" heading="10" head_joints="upperChest neck head">
+    <weight><Use name="ramp"/></weight>
+  </LookAt>
+  <LookAt name="look_expr" target="-1 2 1" root_position="0 0 0.5" mode="expression"/>
   <TimeScale name="slow_nod" factor="0.5"><Use name="nod"/></TimeScale>
   <TimeWarp name="warped">
     <Use name="nod"/>

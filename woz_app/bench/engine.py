@@ -9,7 +9,8 @@ at 100 keys/s.  The layout has the
 55 VRM bones and 33 morphs (18 presets + 15 ``viseme_*``).
 
 The run samples ``main`` at 90 Hz for ``--seconds`` simulated seconds (default 60).  Each
-frame feeds the gaze inputs (a simulated tracker), and a fixed script sends utterance,
+frame feeds the gaze inputs (a simulated head tracker: the participant's head position for the
+``LookAt`` layer, plus small eye offsets), and a fixed script sends utterance,
 posture and proxemic events and toggles the participant-speaking input; every frame's work
 (feeds + events + sampling) is timed with :func:`time.perf_counter`.  The last line of output
 is one JSON object: ``frame_ms_p50``, ``frame_ms_p99``, ``frame_ms_mean``, ``frame_ms_max``,
@@ -198,10 +199,10 @@ def measure(
         t = i / RATE_HZ
         c0 = time.thread_time()
         t0 = time.perf_counter()
-        behaviour.feed("gaze_yaw", t, 15.0 * math.sin(0.3 * t))
-        behaviour.feed("gaze_pitch", t, 5.0 * math.sin(0.5 * t))
-        behaviour.feed("eye_yaw", t, 8.0 * math.sin(1.1 * t))
-        behaviour.feed("eye_pitch", t, 3.0 * math.sin(0.9 * t))
+        head = (0.4 * math.sin(0.3 * t), 1.6 + 0.05 * math.sin(0.5 * t), 1.2)
+        behaviour.feed("participant_head", t, head)
+        behaviour.feed("eye_yaw", t, 3.0 * math.sin(1.1 * t))
+        behaviour.feed("eye_pitch", t, 1.0 * math.sin(0.9 * t))
         for kind, name, value in script.get(i, ()):
             if kind == "event":
                 main.send(name, t)

@@ -32,9 +32,10 @@
       <TimeScale factor="uniform(0.8, 1.25)" p="1"><Use name="smile_clip"/></TimeScale>
     </RandomChoice>
   </Loop>
-  <Input name="gaze_yaw" default="0"/>
-  <Input name="gaze_pitch" default="0"/>
-  <Procedural name="gaze" function="look" joints="neck head" yaw="$gaze_yaw" pitch="$gaze_pitch"/>
+  <!-- gaze: eyes and head follow the tracked participant's head (a live vector input) -->
+  <Input name="participant_head" default="0 1.6 1.2"/>
+  <LookAt name="gaze" target="$participant_head" head_joints="upperChest neck head"/>
+  <!-- small saccade-like eye offsets on top, fed as angles -->
   <Procedural name="eyes" function="look" joints="leftEye rightEye" yaw="$eye_yaw" pitch="$eye_pitch"/>
   <FSM name="posture" initial="upright" blend="0.8">
     <State name="upright"><Keyframes src="clips/posture_upright.clip.json"/></State>

@@ -54,12 +54,34 @@ def _clip_loaders() -> Any:
     return ClipLoaders(clip_loaders())
 
 
-def check_behaviour(path: Path, seed: int | None = None) -> CheckResult:
-    """Load the behaviour file ``path``; report ``OK …`` or its error."""
+def _character_clip_loaders(folder: Path) -> Any:
+    """Return clip loaders fitted to the skeleton of the character in ``folder``.
+
+    As the desk loads the behaviour; the unfitted loaders when the character cannot be loaded.
+    """
+    try:
+        from woz_app.character.character_file import load_character
+        from woz_app.control import behaviour_loaders
+        from woz_app.errors import WozError
+    except ImportError:
+        return _clip_loaders()
+    try:
+        return behaviour_loaders(load_character(folder))
+    except (WozError, OSError, ValueError):
+        return _clip_loaders()
+
+
+def check_behaviour(path: Path, seed: int | None = None, loaders: Any = None) -> CheckResult:
+    """Load the behaviour file ``path``; report ``OK …`` or its error.
+
+    ``loaders``: the clip loaders to resolve ``src=`` with (default: every file type, unfitted).
+    """
     from woz_app.motion import BehaviourError, load_behaviour
 
     try:
-        behaviour = load_behaviour(path, seed, loaders=_clip_loaders())
+        behaviour = load_behaviour(
+            path, seed, loaders=_clip_loaders() if loaders is None else loaders
+        )
     except BehaviourError as exc:
         return 1, [], [str(exc)]
     inputs = ", ".join(sorted(behaviour.inputs)) or "none"
@@ -77,7 +99,7 @@ def _check_character(path: Path, seed: int | None) -> CheckResult:
     lines = [f"note {path}: character.toml itself is not checked yet (only its behaviour.xml)"]
     if not behaviour.is_file():
         return 0, lines, []
-    status, out, err = check_behaviour(behaviour, seed)
+    status, out, err = check_behaviour(behaviour, seed, _character_clip_loaders(path))
     return status, out + lines, err
 
 

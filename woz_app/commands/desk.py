@@ -35,7 +35,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="open the participant window full screen on screen N (0-based) at start",
     )
     parser.add_argument(
-        "--msaa", type=int, default=4, metavar="N", help="multisampling of the views (0 = off)"
+        "--msaa",
+        type=int,
+        default=None,
+        metavar="N",
+        help="multisampling of the views (0 = off; default: 4, off under software OpenGL)",
+    )
+    parser.add_argument(
+        "--framing",
+        choices=("conversation", "full"),
+        default="conversation",
+        help="initial camera: head and torso (default) or the whole body",
     )
     parser.add_argument("--seed", type=int, default=None, help="seed for the behaviours")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -58,5 +68,6 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             gl_samples=args.msaa,
             utterances=args.utterances,
+            framing=args.framing,
         )
     )

@@ -1,7 +1,9 @@
 """``woz-app render``: one offscreen frame of a character to PNG (EGL, no window needed).
 
 ``woz-app render [--character DIR|FILE] --out frame.png [--clip NAME --time T]
-[--size 640x480]`` (DESIGN §4).  Without ``--character`` the bundled character is drawn (the
+[--size 640x480] [--framing conversation|full]`` (DESIGN §4).  The camera frames the
+character's head and torso by default (:mod:`woz_app.render.framing`); ``--framing full``
+shows the whole body.  Without ``--character`` the bundled character is drawn (the
 stand-in figure until one is bundled).  ``--clip``/``--time`` pose the character from one of
 its clips once the character loader supports it.
 """
@@ -44,6 +46,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--supersample", type=int, default=1, help="render N× larger and downsample (default 1)"
     )
     parser.add_argument("--no-shadows", action="store_true", help="turn shadows off")
+    parser.add_argument(
+        "--framing",
+        choices=("conversation", "full"),
+        default="conversation",
+        help="conversation: head and torso (default); full: the whole body",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,13 +61,20 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         ensure_gl_platform()
+        from woz_app.render.framing import DESK_YAW_DEG, drawable_heights, framing_camera
         from woz_app.render.loading import load_drawable, pose_for
         from woz_app.render.offscreen import OffscreenRenderer, save_png
         from woz_app.render.scene import CharacterScene
 
         width, height = args.size
         drawable = load_drawable(args.character)
-        scene = CharacterScene(drawable)
+        camera = framing_camera(
+            drawable_heights(drawable),
+            args.framing,
+            yaw_deg=DESK_YAW_DEG,
+            aspect=width / height,
+        )
+        scene = CharacterScene(drawable, camera)
         scene.update(pose_for(drawable, args.clip, args.time))
         with OffscreenRenderer(
             width, height, supersample=args.supersample, shadows=not args.no_shadows

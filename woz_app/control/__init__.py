@@ -14,12 +14,19 @@
 
 from __future__ import annotations
 
+from woz_app.control.character_motion import (
+    behaviour_loaders,
+    behaviour_path,
+    load_character_motion,
+)
 from woz_app.control.character_state import (
     CharacterStateSampler,
     character_state,
     gaze_direction,
     heading_deg,
 )
+from woz_app.control.clip_layer import ClipLayer
+from woz_app.control.clip_player import ClipInfo, ClipPlayer
 from woz_app.control.desk_controller import (
     DeskConfig,
     DeskController,
@@ -34,6 +41,9 @@ from woz_app.control.idle import idle_motion
 
 __all__ = [
     "CharacterStateSampler",
+    "ClipInfo",
+    "ClipLayer",
+    "ClipPlayer",
     "DeskConfig",
     "DeskController",
     "DeskError",
@@ -45,8 +55,11 @@ __all__ = [
     "FrameSummary",
     "Level",
     "SessionForm",
+    "behaviour_loaders",
+    "behaviour_path",
     "character_state",
     "gaze_direction",
     "heading_deg",
     "idle_motion",
+    "load_character_motion",
 ]

@@ -34,6 +34,7 @@ from woz_app.session import (
     SessionError,
     SessionMetadata,
     SessionStateError,
+    Source,
     error,
     marker,
     parameter,
@@ -285,6 +286,15 @@ class DeskController:
         if session is None:
             return None
         event = parameter(session.now(), name, value)
+        self._log(session, event)
+        return event
+
+    def log_gesture(self, clip: str, source: Source = Source.OPERATOR) -> Event | None:
+        """Log a ``gesture`` event (``{"clip": clip}``) if a session runs; else do nothing."""
+        session = self._session
+        if session is None:
+            return None
+        event = Event(session.now(), "gesture", source, {"clip": clip})
         self._log(session, event)
         return event
 

@@ -5,16 +5,25 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from PySide6.QtCore import Qt, QTimer
-from PySide6.QtGui import QAction, QCloseEvent, QGuiApplication, QShowEvent
+from PySide6.QtGui import QAction, QActionGroup, QCloseEvent, QGuiApplication, QShowEvent
 from PySide6.QtWidgets import QDockWidget, QLabel, QMainWindow, QMenu, QWidget
 
 from woz_app import __version__
-from woz_app.control import DeskController, DeskMessage, DeskState, Level
+from woz_app.control import ClipPlayer, DeskController, DeskMessage, DeskState, Level
+from woz_app.gui.clip_panel import ClipPanel
 from woz_app.gui.frame_loop import FrameLoop
 from woz_app.gui.gl_view import CharacterView
 from woz_app.gui.messages_panel import MessagesPanel
 from woz_app.gui.participant_window import ParticipantWindow
 from woz_app.gui.session_panel import SessionPanel
+from woz_app.render import OrbitCamera
+from woz_app.render.framing import (
+    DESK_YAW_DEG,
+    STAND_IN,
+    FigureHeights,
+    Framing,
+    framing_camera,
+)
 from woz_app.render.scene import Drawable
 
 __all__ = ["DeskWindow"]
@@ -31,6 +40,13 @@ class DeskWindow(QMainWindow):
         The frame loop; the window adds its views to it.
     drawable_factory
         Makes a drawable per view (the desk view and the participant view).
+    clip_player
+        The character's clips (the Clips panel); ``None``: no clip panel.
+    figure
+        The character's heights, for the camera framings (default: the stand-in's).
+    framing
+        The desk view's initial framing (``conversation`` or ``full``); the participant
+        window always uses the conversational framing, straight from the front.
     """
 
     STATUS_INTERVAL_MS = 500
@@ -41,22 +57,33 @@ class DeskWindow(QMainWindow):
         loop: FrameLoop,
         drawable_factory: Callable[[], Drawable],
         parent: QWidget | None = None,
+        *,
+        clip_player: ClipPlayer | None = None,
+        figure: FigureHeights = STAND_IN,
+        framing: Framing | str = Framing.CONVERSATION,
     ) -> None:
         super().__init__(parent)
         self.controller = controller
         self.loop = loop
         self._factory = drawable_factory
+        self.figure = figure
+        self.framing = Framing(framing)
         self.participant_window: ParticipantWindow | None = None
         self.setWindowTitle(f"woz-app desk {__version__}")
         self.resize(1200, 760)
 
-        self.view = CharacterView(drawable_factory)
+        self.view = CharacterView(drawable_factory, self.framing_camera(self.framing))
         self.setCentralWidget(self.view)
         loop.add_view(self.view)
 
         self.session_panel = SessionPanel(controller)
         self.messages = MessagesPanel()
         self._dock("Session", self.session_panel, Qt.DockWidgetArea.RightDockWidgetArea)
+        self.clip_panel: ClipPanel | None = None
+        if clip_player is not None:
+            self.clip_panel = ClipPanel(clip_player)
+            self.clip_panel.error_shown.connect(self._on_panel_error)
+            self._dock("Clips", self.clip_panel, Qt.DockWidgetArea.RightDockWidgetArea)
         messages_dock = self._dock(
             "Messages", self.messages, Qt.DockWidgetArea.BottomDockWidgetArea
         )
@@ -101,6 +128,21 @@ class DeskWindow(QMainWindow):
         file_menu.addAction(quit_action)
 
         view_menu = self.menuBar().addMenu("&View")
+        group = QActionGroup(self)
+        group.setExclusive(True)
+        self.framing_actions: dict[Framing, QAction] = {}
+        for mode, label, key in (
+            (Framing.CONVERSATION, "&Conversational framing (head and torso)", "Ctrl+1"),
+            (Framing.FULL, "&Full body", "Ctrl+2"),
+        ):
+            action = QAction(label, self, checkable=True)
+            action.setShortcut(key)
+            action.setChecked(mode is self.framing)
+            action.triggered.connect(lambda _=False, m=mode: self.set_framing(m))
+            group.addAction(action)
+            view_menu.addAction(action)
+            self.framing_actions[mode] = action
+        view_menu.addSeparator()
         self.participant_menu = QMenu("Open &participant window on", self)
         self.participant_menu.aboutToShow.connect(self._fill_screen_menu)
         view_menu.addMenu(self.participant_menu)
@@ -119,6 +161,19 @@ class DeskWindow(QMainWindow):
             action.triggered.connect(lambda _=False, i=index: self.open_participant_window(i))
             self.participant_menu.addAction(action)
 
+    # ------------------------------------------------------------------ framing
+    def framing_camera(self, framing: Framing | str, yaw_deg: float = DESK_YAW_DEG) -> OrbitCamera:
+        """Return the camera of ``framing`` for this character (seen a little from the side)."""
+        view = getattr(self, "view", None)
+        aspect = view.width() / max(view.height(), 1) if view is not None else 4.0 / 3.0
+        return framing_camera(self.figure, framing, yaw_deg=yaw_deg, aspect=aspect)
+
+    def set_framing(self, framing: Framing | str) -> None:
+        """Put the desk view's camera at ``framing`` (``conversation`` or ``full``)."""
+        self.framing = Framing(framing)
+        self.view.set_camera(self.framing_camera(self.framing))
+        self.framing_actions[self.framing].setChecked(True)
+
     # ------------------------------------------------------------------ participant window
     def open_participant_window(self, screen_index: int = -1, full_screen: bool = True) -> None:
         """Show the participant window on screen ``screen_index`` (−1: the last screen).
@@ -132,7 +187,14 @@ class DeskWindow(QMainWindow):
             else QGuiApplication.primaryScreen()
         )
         if self.participant_window is None:
-            window = ParticipantWindow(self._factory)
+            camera = framing_camera(
+                self.figure,
+                Framing.CONVERSATION,
+                aspect=screen.geometry().width() / max(screen.geometry().height(), 1)
+                if screen is not None
+                else 16.0 / 9.0,
+            )
+            window = ParticipantWindow(self._factory, camera)
             window.closed.connect(self._on_participant_closed)
             window.view.gl_failed.connect(self._on_view_failed)
             window.view.draw_failed.connect(self._on_view_failed)
@@ -165,16 +227,25 @@ class DeskWindow(QMainWindow):
         else:
             self.statusBar().showMessage(message.text, 5000)
 
+    def _on_panel_error(self, text: str) -> None:
+        self.statusBar().showMessage(text, 8000)
+
     def _on_view_failed(self, text: str) -> None:
         self.controller.report(Level.ERROR, text, "render")
 
     def _on_view_ready(self, info: str) -> None:
         self.statusBar().showMessage(f"OpenGL {info}", 8000)
         if self.view.software_gl:
+            samples = self.view.samples
+            msaa = (
+                f"multisampling is {samples}x (`woz-app desk --msaa 0` about doubles the rate)"
+                if samples > 1
+                else "multisampling is off"
+            )
             self.controller.report(
                 Level.WARNING,
                 f"OpenGL runs in software ({info}): expect a low frame rate. "
-                "Shadows are off; `woz-app desk --msaa 0` about doubles the rate.",
+                f"Shadows are off; {msaa}.",
                 "render",
             )
 

@@ -79,6 +79,8 @@ class CharacterView(QOpenGLWidget):
         self.gl_info = ""
         self.stats = FrameStats()
         self.sample_ms = 0.0
+        self.samples = max(self.format().samples(), 0)
+        """Multisampling the view asked for (0 = off)."""
         self.setMinimumSize(320, 240)
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
 
@@ -98,6 +100,11 @@ class CharacterView(QOpenGLWidget):
     def ready(self) -> bool:
         """Whether GL and the scene are set up."""
         return self._scene is not None and self._failure is None
+
+    @property
+    def pose(self) -> Pose | None:
+        """The pose the view draws next (the last one :meth:`set_pose` handed it)."""
+        return self._pose
 
     @property
     def camera(self) -> OrbitCamera:

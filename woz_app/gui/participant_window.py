@@ -23,15 +23,20 @@ PARTICIPANT_CAMERA = OrbitCamera(
 class ParticipantWindow(QWidget):
     """A top-level window holding only a :class:`CharacterView` (no desk controls).
 
+    ``camera``: the view's camera (the desk passes the character's conversational framing;
+    default :data:`PARTICIPANT_CAMERA`).
+
     Escape leaves full screen; closing emits :attr:`closed`.
     """
 
     closed = Signal()
 
-    def __init__(self, drawable_factory: Callable[[], Drawable]) -> None:
+    def __init__(
+        self, drawable_factory: Callable[[], Drawable], camera: OrbitCamera | None = None
+    ) -> None:
         super().__init__(None, Qt.WindowType.Window)
         self.setWindowTitle("woz-app — participant view")
-        self.view = CharacterView(drawable_factory, PARTICIPANT_CAMERA, interactive=False)
+        self.view = CharacterView(drawable_factory, camera or PARTICIPANT_CAMERA, interactive=False)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.addWidget(self.view)

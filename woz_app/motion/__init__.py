@@ -9,6 +9,8 @@ docstring under "Constructor keywords")
 ---------------------------------------------------------------------------------------
 * primitives: :class:`Keyframes` (:mod:`.keyframes`), :class:`Zero`, :class:`Procedural`
   (:mod:`.primitives`)
+* built-in procedural behaviours: :class:`LookAt` (gaze at a target point, live;
+  :mod:`.lookat`)
 * signals: :class:`Curve`, :class:`Const`, :class:`Input` (:mod:`.signals`)
 * transforms: :class:`TimeScale`, :class:`TimeWarp`, :class:`TimeOffset`, :class:`SubMotion`,
   :class:`Scale`, :class:`Mask`, :class:`Reposition` (:mod:`.transforms`), :class:`Loop`
@@ -24,6 +26,19 @@ docstring under "Constructor keywords")
 * random parameters: :func:`uniform`, :func:`normal` (:mod:`.params`); seeding and the
   restart protocol: :mod:`.node`; cross-fades: :mod:`.transition`; pose arithmetic:
   :mod:`.ops`; quaternions: :mod:`.quat`.
+
+Random access vs live
+---------------------
+``motion.random_access`` tells.  Random access (any time, any order): ``Keyframes``, ``Zero``
+(literal duration), ``Procedural`` (unless ``stateful=True`` or fed by an ``Input``),
+``Curve``, ``Const``, the time/space/channel transforms, the combiners, ``Sequence`` and
+``Loop`` whenever all their children are, and none of their parameters is a ``uniform``/
+``normal`` distribution.  Live (time only moves forward; earlier times are clamped, never an
+error): ``Choice``, ``RandomChoice``, ``FSM``, ``LookAt`` (an earlier time resets it and
+snaps to the target), ``Loop`` over a live child or with ``accumulate_root``, ``Input``, and
+anything containing one of these or a random parameter.
+Every random draw comes from the tree's seeded generators (:meth:`Node.seed`), so equal
+seeds, inputs, events and sample times give identical poses.
 """
 
 from __future__ import annotations
@@ -35,6 +50,7 @@ from woz_app.motion.clip import ClipData, Interpolation, Track, load_clip_json, 
 from woz_app.motion.combiners import Add, Blend, MultiBlend, Override, Subtract
 from woz_app.motion.errors import BehaviourError, ClipError, MotionError
 from woz_app.motion.keyframes import ClipLoader, ClipLoaders, Keyframes
+from woz_app.motion.lookat import GazeAngles, LookAt
 from woz_app.motion.loop import Loop
 from woz_app.motion.motion_graph import MotionGraph
 from woz_app.motion.node import Node
@@ -69,9 +85,11 @@ __all__ = [
     "ClipLoaders",
     "Const",
     "Curve",
+    "GazeAngles",
     "Input",
     "Interpolation",
     "Keyframes",
+    "LookAt",
     "Loop",
     "Mask",
     "Motion",

@@ -118,7 +118,7 @@ class Behaviour:
         for name in doc.definitions:
             if name != "main":
                 self._instance(name, count=False)
-        self._main: Motion = self._instance_motion("main")
+        self._main: Motion = self["main"]
 
     # ------------------------------------------------------------------ loading helpers
     def _load_clips(self) -> None:
@@ -170,30 +170,31 @@ class Behaviour:
             return InputRoot(built, clock)
         return built  # type: ignore[no-any-return]
 
-    def _instance_motion(self, name: str) -> Motion:
-        out = self._instance(name)
-        assert isinstance(out, Motion)
-        return out
-
     # ------------------------------------------------------------------ public API
     @property
     def main(self) -> Motion:
         """The behaviour: the instance of ``main`` made at load time."""
         return self._main
 
-    def __getitem__(self, name: str) -> Motion | Signal:
-        """Return a fresh, independently seeded instance of the definition ``name``.
+    def __getitem__(self, name: str) -> Motion:
+        """Return a fresh, independently seeded motion of the definition ``name``.
 
-        Any named element of the file may be instantiated (nested ones too).  Raises
-        ``KeyError`` for an unknown name.
+        Any named motion of the file may be instantiated (nested ones too).  Raises
+        ``KeyError`` for an unknown name or a signal (use :meth:`signal` for those).
         """
-        return self._instance(name)
-
-    def motion(self, name: str) -> Motion:
-        """Like ``behaviour[name]`` but only for motions (``KeyError`` otherwise)."""
+        if name in self._doc.named and self._doc.named[name].spec.produces == "signal":
+            raise KeyError(f"'{name}' is a signal: use behaviour.signal({name!r})")
         out = self._instance(name)
-        if not isinstance(out, Motion):
-            raise KeyError(f"'{name}' is a signal, not a motion")
+        assert isinstance(out, Motion)
+        return out
+
+    def signal(self, name: str) -> Signal:
+        """Return a fresh instance of the named signal ``name`` (``KeyError`` otherwise)."""
+        node = self._doc.named.get(name)
+        if node is None or node.spec.produces != "signal":
+            raise KeyError(f"no signal named '{name}'")
+        out = self._instance(name)
+        assert isinstance(out, Signal)
         return out
 
     def __contains__(self, name: object) -> bool:

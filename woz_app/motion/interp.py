@@ -34,13 +34,11 @@ __all__ = ["ClipSampler", "hemisphere_aligned", "segment_coefficients"]
 
 def hemisphere_aligned(values: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Return quaternion keys with each one on the side of its predecessor, and the signs."""
-    q = values.copy()
-    signs = np.ones(len(q))
-    for i in range(1, len(q)):
-        if float(np.dot(q[i], q[i - 1])) < 0.0:
-            q[i] = -q[i]
-            signs[i] = -1.0
-    return q, signs
+    signs = np.ones(len(values))
+    if len(values) > 1:
+        d = np.einsum("ij,ij->i", values[1:], values[:-1])
+        signs[1:] = np.cumprod(np.where(d < 0.0, -1.0, 1.0))
+    return values * signs[:, None], signs
 
 
 def segment_coefficients(
@@ -122,7 +120,17 @@ class _Group:
 class _MultiGroup:
     """Polynomial tracks of one width with *different* key times: one ``searchsorted``."""
 
-    __slots__ = ("coeffs", "hi", "inv_h", "lo", "offsets", "starts", "starts_off", "width")
+    __slots__ = (
+        "coeffs",
+        "hi",
+        "inv_h",
+        "last",
+        "lo",
+        "offsets",
+        "starts",
+        "starts_off",
+        "width",
+    )
 
     def __init__(self, times: list[FloatArray], coeffs: list[FloatArray], width: int) -> None:
         span = max(float(t[-1]) for t in times) + 1.0
@@ -131,6 +139,7 @@ class _MultiGroup:
         self.hi = np.array([float(t[-1]) for t in times])
         self.offsets = np.arange(len(times)) * span
         self.starts = np.concatenate(times)
+        self.last = np.cumsum([len(t) for t in times]) - 1
         self.starts_off = np.concatenate([t + k * span for k, t in enumerate(times)])
         inv = []
         for t in times:
@@ -143,6 +152,10 @@ class _MultiGroup:
     def __call__(self, t: float) -> FloatArray:
         tc = np.minimum(np.maximum(t, self.lo), self.hi)
         idx = np.searchsorted(self.starts_off, tc + self.offsets, "right") - 1
+        # the offsets cost a few ulps: correct a key time landed on from the wrong side
+        idx -= self.starts[idx] > tc
+        nxt = np.minimum(idx + 1, self.last)
+        idx = np.where((nxt > idx) & (self.starts[nxt] <= tc), nxt, idx)
         s = (tc - self.starts[idx]) * self.inv_h[idx]
         c = self.coeffs[idx]
         out: FloatArray = c[:, 0] + s[:, None] * (

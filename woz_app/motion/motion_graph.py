@@ -30,9 +30,11 @@ move forward; sampling earlier than the last sample restarts the walk.
 Constructor keywords (XML attributes map onto them)
 ---------------------------------------------------
 ``MotionGraph(clips, *, threshold=10.0, blend=0.3, mode="random", window=0.2, rate=20.0,
-min_gap=0.5, accumulate_root=True, transitions=None, layout=None, name=None)``
+min_gap=0.5, accumulate_root=True, joint_weights=None, transitions=None, layout=None,
+name=None)``
     ``clips``: named motions (finite durations ≥ ``blend``) or ClipData; ``threshold``: degrees;
-    ``blend``, ``window``, ``min_gap``: seconds; ``rate``: Hz; ``transitions``: precomputed
+    ``blend``, ``window``, ``min_gap``: seconds; ``rate``: Hz; ``joint_weights``: joint name →
+    weight in the distance (default 1 each); ``transitions``: precomputed
     :func:`find_transitions` of the same clips (copies of one graph share the analysis).
 """
 
@@ -40,7 +42,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
@@ -82,14 +84,16 @@ class Transition:
     distance: float
 
 
-def _frame_distances(ra: FloatArray, rb: FloatArray, joints: npt.NDArray[np.intp]) -> FloatArray:
-    """Mean squared joint angle (rad²) between every frame of ``ra`` and of ``rb``."""
+def _frame_distances(
+    ra: FloatArray, rb: FloatArray, joints: npt.NDArray[np.intp], weights: FloatArray
+) -> FloatArray:
+    """Weighted mean squared joint angle (rad²) between every frame of ``ra`` and ``rb``."""
     out = np.zeros((ra.shape[0], rb.shape[0]))
-    for j in joints:
+    for j, w in zip(joints, weights, strict=True):
         dots = np.abs(ra[:, j] @ rb[:, j].T)
         ang = 2.0 * np.arccos(np.clip(dots, 0.0, 1.0))
-        out += ang * ang
-    result: FloatArray = out / max(1, len(joints))
+        out += w * ang * ang
+    result: FloatArray = out / max(float(weights.sum()), 1e-12)
     return result
 
 
@@ -114,10 +118,23 @@ def find_transitions(
     rate: float = 20.0,
     min_gap: float = 0.5,
     blend: float = 0.3,
+    joint_weights: Mapping[str, float] | None = None,
 ) -> list[Transition]:
-    """Return the transitions between ``clips`` (see the module docstring), sorted by source."""
-    _, rots, _, jmask, _ = sample_frames(clips, rate)
+    """Return the transitions between ``clips`` (see the module docstring), sorted by source.
+
+    ``joint_weights`` (joint name → weight ≥ 0, default 1 for every joint) weights each joint's
+    squared angle in the distance, e.g. more for the hips and spine than for the fingers.
+    """
+    layout, rots, _, jmask, _ = sample_frames(clips, rate)
     joints = np.flatnonzero(jmask)
+    weights = np.ones(joints.size)
+    if joint_weights is not None:
+        for k in range(joints.size):
+            weights[k] = float(joint_weights.get(layout.joints[int(joints[k])], 1.0))
+        if np.any(weights < 0):
+            raise MotionError("MotionGraph: joint weights must be >= 0")
+    keep = weights > 0
+    joints, weights = joints[keep], weights[keep]
     if joints.size == 0:
         raise MotionError("MotionGraph: the clips define no joint rotations to compare")
     half = max(0, round(window * rate / 2.0))
@@ -125,7 +142,7 @@ def find_transitions(
     found: list[Transition] = []
     for a, ra in enumerate(rots):
         for b, rb in enumerate(rots):
-            d = _windowed(_frame_distances(ra, rb, joints), half)
+            d = _windowed(_frame_distances(ra, rb, joints, weights), half)
             if not np.isfinite(d).any():
                 continue
             minima = (d == minimum_filter(d, size=3, mode="nearest")) & (d <= limit)
@@ -210,6 +227,7 @@ class MotionGraph(Motion):
         rate: float = 20.0,
         min_gap: float = 0.5,
         accumulate_root: bool = True,
+        joint_weights: Mapping[str, float] | None = None,
         transitions: Sequence[Transition] | None = None,
         layout: ChannelLayout | None = None,
         name: str | None = None,
@@ -232,13 +250,20 @@ class MotionGraph(Motion):
         self.accumulate_root = bool(accumulate_root)
         self.clips: tuple[Motion, ...] = tuple(motions)
         self.layout = align_layouts(self.clips, layout)
-        self.transitions = find_transitions(
-            self.clips,
-            threshold=threshold,
-            window=window,
-            rate=rate,
-            min_gap=min_gap,
-            blend=blend,
+        self.transitions: tuple[Transition, ...] = (
+            tuple(transitions)
+            if transitions is not None
+            else tuple(
+                find_transitions(
+                    self.clips,
+                    threshold=threshold,
+                    window=window,
+                    rate=rate,
+                    min_gap=min_gap,
+                    blend=blend,
+                    joint_weights=joint_weights,
+                )
+            )
         )
         self._by_source: list[list[Transition]] = [[] for _ in motions]
         for tr in self.transitions:

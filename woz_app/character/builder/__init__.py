@@ -15,7 +15,8 @@ from pathlib import Path
 from woz_app.character.builder.assemble import build_pieces
 from woz_app.character.builder.clips import clip_documents
 from woz_app.character.builder.export import CHARACTER_NAME, to_glb
-from woz_app.character.builder.files import behaviour_xml, character_toml
+from woz_app.character.builder.face import MORPHS
+from woz_app.character.builder.files import behaviour_xml, character_toml, readme
 
 __all__ = ["build_character"]
 
@@ -38,5 +39,6 @@ def build_character(out_dir: str | Path) -> Path:
         character_toml(CHARACTER_NAME, glb.name, docs), encoding="utf-8"
     )
     (out / "behaviour.xml").write_text(behaviour_xml(), encoding="utf-8")
+    (out / "README.md").write_text(readme(CHARACTER_NAME, docs, MORPHS), encoding="utf-8")
     _LOG.info("wrote %s (%d pieces, %d clips)", glb, len(pieces), len(docs))
     return glb

@@ -9,6 +9,7 @@ import numpy.typing as npt
 
 from woz_app.character.builder import bands, body, face, head
 from woz_app.character.builder.eyes import eye_parts, vertex_normals
+from woz_app.character.builder.materials import MATERIALS
 from woz_app.character.builder.mesher import RadialWarp, TriMesh, mesh_sdf
 from woz_app.character.builder.meshops import boundary_vertices, mirror_x, snap_border
 from woz_app.character.builder.rig import BONES, REST
@@ -36,6 +37,9 @@ class Piece:
     joints: IntArray
     weights: FloatArray
     morphs: dict[str, tuple[FloatArray, FloatArray]] = field(default_factory=dict)
+    colors: dict[int, FloatArray] | None = None
+    """Optional linear RGBA vertex colours ``(n, 4)`` per material slot (multiplied by the
+    material colour); a slot's primitive takes its colours from its own array."""
 
 
 def _uniform(grid: tuple[FloatArray, FloatArray, FloatArray], step: float) -> list[FloatArray]:
@@ -131,7 +135,7 @@ def _head_pieces() -> list[Piece]:
     part = head.head_part()
     coarse = 0.009
     warp = RadialWarp((0.0, 1.548, 0.07), 0.042, 0.04, 0.0029, coarse)
-    lo, hi = np.array([-0.1, 1.345, -0.135]), np.array([0.1, 1.7, 0.118])
+    lo, hi = np.array([-0.11, 1.345, -0.155]), np.array([0.11, 1.72, 0.118])
     # the grid must cover the whole box once mapped: sample the box surface densely
     g = np.linspace(0.0, 1.0, 12)
     gx, gy, gz = np.meshgrid(g, g, g, indexing="ij")
@@ -139,27 +143,33 @@ def _head_pieces() -> list[Piece]:
     cu = warp.inverse(box)
     axes = [np.arange(cu.min(0)[i], cu.max(0)[i] + coarse, coarse) for i in range(3)]
     m = mesh_sdf(part.field, axes[0], axes[1], axes[2], warp=warp)
-    labels = part.material(m.positions[m.faces].mean(axis=1))
+    # the lips are their own primitive with a crisp border snapped onto the vermilion line
+    labels = (head.lip_region(m.positions[m.faces].mean(axis=1)) > 0.0).astype(np.int64)
     snap_border(m, part.field, boundary_vertices(m.faces, labels, 0, 1), head.lip_region)
-    snap_border(
-        m,
-        part.field,
-        boundary_vertices(m.faces, labels, 0, 2),
-        lambda q: head.hair_thickness(q) - 0.0012,
-    )
-    keep_before = m.faces.shape[0]
-    faces_before = m.faces
+    n_faces = m.faces.shape[0]
     face.cut_mouth(m)
-    # keep labels aligned with the remaining faces
-    kept = np.ones(keep_before, dtype=bool)
-    rows = {tuple(r) for r in m.faces.tolist()}
-    kept = np.array([tuple(r) in rows for r in faces_before.tolist()])
-    labels = labels[kept]
+    labels = labels[face.kept_faces(n_faces, m)]
     p = m.positions
     jaw = face.jaw_mask(p)
     joints, weights = finalise(_head_weights(p, jaw))
     morphs = _field_morphs(p, m.faces, jaw, face.MORPHS)
-    return [Piece("head", "face", m, labels, part.materials, joints, weights, morphs)]
+    lips = np.broadcast_to(np.asarray(MATERIALS["lips"].color), (p.shape[0], 4)).copy()
+    colors = {0: head_colors(p), 1: lips}
+    return [Piece("head", "face", m, labels, ("head", "head"), joints, weights, morphs, colors)]
+
+
+def head_colors(p: FloatArray) -> FloatArray:
+    """Return the head skin's vertex colours: skin with a faint blush, blending into hair."""
+    skin = np.asarray(MATERIALS["skin"].color)
+    lips = np.asarray(MATERIALS["lips"].color)
+    hair = np.asarray(MATERIALS["hair"].color)
+    hair_w = _ss(-0.0012, 0.0035, head.hair_region(p))[:, None]
+    d = (np.abs(p) - np.array([0.036, 1.54, 0.055])) / np.array([0.014, 0.012, 0.02])
+    blush = np.exp(-np.sum(d**2, axis=1))[:, None]
+    base = skin * (1.0 - 0.12 * blush) + lips * 0.12 * blush
+    col = base * (1.0 - hair_w) + hair * hair_w
+    col[:, 3] = 1.0
+    return np.asarray(col)
 
 
 def _eye_pieces() -> list[Piece]:
@@ -314,7 +324,7 @@ def build_pieces() -> list[Piece]:
     pieces += _band_pieces()
     pieces += _part_piece(body.trousers_part(), 0.022, False, 0.5)
     pieces += _part_piece(body.shoe_part(), 0.011, True, 0.5)
-    pieces += _part_piece(body.hand_part(), 0.0053, True, 0.4)
+    pieces += _part_piece(body.hand_part(), 0.0046, True, 0.4)
     pieces += _head_pieces()
     pieces += _eye_pieces()
     pieces += _mouth_pieces()

@@ -68,7 +68,7 @@ def _torso_items() -> list[tuple[str, S.SDF]]:
         ("hips", S.ellipsoid((0.0, 0.955, -0.012), (0.158, 0.105, 0.108))),
         ("spine", S.ellipsoid((0.0, 1.065, -0.008), (0.124, 0.095, 0.088))),
         ("chest", S.ellipsoid((0.0, 1.19, -0.006), (0.138, 0.13, 0.098))),
-        ("upperChest", S.ellipsoid((0.0, 1.30, -0.02), (0.150, 0.095, 0.092))),
+        ("upperChest", S.ellipsoid((0.0, 1.305, -0.02), (0.150, 0.1, 0.092))),
         ("chest", S.ellipsoid((0.052, 1.21, 0.055), (0.062, 0.058, 0.052))),
         ("chest", S.ellipsoid((-0.052, 1.21, 0.055), (0.062, 0.058, 0.052))),
     ]
@@ -107,11 +107,9 @@ def sweater_part() -> Part:
     def f(p: FloatArray) -> FloatArray:
         d = body(p)
         d = S.smax(d, hem - p[:, 1], 0.012)
-        # open sleeve ends with a short hollow inside
+        # the sleeves end at the wrists
         ax = np.abs(p[:, 0])
         d = S.smax(d, ax - cuff, 0.01)
-        inner = np.sqrt((p[:, 1] - 1.375) ** 2 + ((p[:, 2] + 0.025) / 1.1) ** 2) - 0.028
-        d = np.maximum(d, -np.maximum(inner, 0.615 - ax))
         return np.asarray(d)
 
     f.body = body  # type: ignore[attr-defined]
@@ -131,7 +129,10 @@ def _leg_items(side: float) -> list[tuple[str, S.SDF]]:
     knee = REST[f"{nm}LowerLeg"]
     ank = REST[f"{nm}Foot"]
     return [
-        (f"{nm}UpperLeg", S.round_cone(hip + np.array([0.0, 0.0, -0.01]), knee, 0.083, 0.054)),
+        (
+            f"{nm}UpperLeg",
+            S.round_cone(hip + np.array([-side * 0.006, -0.025, -0.01]), knee, 0.077, 0.054),
+        ),
         (
             f"{nm}UpperLeg",
             S.ellipsoid(hip + np.array([side * 0.01, -0.16, 0.005]), (0.07, 0.16, 0.07)),
@@ -144,19 +145,17 @@ def trousers_part() -> Part:
     """Return the trousers: pelvis and straight legs down to the shoes."""
     items: list[tuple[str, S.SDF]] = [
         ("hips", S.ellipsoid((0.0, 0.955, -0.012), (0.150, 0.10, 0.102))),
-        ("spine", S.ellipsoid((0.0, 1.02, -0.008), (0.122, 0.07, 0.086))),
+        ("spine", S.ellipsoid((0.0, 1.0, -0.008), (0.112, 0.06, 0.079))),
     ]
     items += _leg_items(1.0) + _leg_items(-1.0)
     body = _labelled_union(0.035, items)
-    top = 1.0
+    top = 0.985
     hem = 0.085
 
     def f(p: FloatArray) -> FloatArray:
         d = body(p)
         d = S.smax(d, p[:, 1] - top, 0.012)
         d = S.smax(d, hem - p[:, 1], 0.012)
-        inner = np.sqrt((np.abs(p[:, 0]) - 0.097) ** 2 + (p[:, 2] + 0.022) ** 2) - 0.041
-        d = np.maximum(d, -np.maximum(inner, p[:, 1] - (hem + 0.05)))
         return np.asarray(d)
 
     xs = _axis(-0.22, 0.22, 0.012)
@@ -224,11 +223,11 @@ def hand_part() -> Part:
         wr + np.array([-0.05, 0.0, 0.0]), wr + np.array([0.015, 0.0, 0.0]), 0.028, 0.027, 0.72
     )
     fingers: list[tuple[str, S.SDF]] = []
-    fingers += _finger("Thumb", (0.014, 0.0105, 0.0095, 0.0085))
-    fingers += _finger("Index", (0.0088, 0.0080, 0.0073, 0.0068))
-    fingers += _finger("Middle", (0.0090, 0.0082, 0.0075, 0.0069))
-    fingers += _finger("Ring", (0.0086, 0.0078, 0.0071, 0.0066))
-    fingers += _finger("Little", (0.0074, 0.0068, 0.0062, 0.0058))
+    fingers += _finger("Thumb", (0.0125, 0.0098, 0.0088, 0.0078))
+    fingers += _finger("Index", (0.0082, 0.0075, 0.0068, 0.0062))
+    fingers += _finger("Middle", (0.0084, 0.0077, 0.007, 0.0064))
+    fingers += _finger("Ring", (0.008, 0.0073, 0.0066, 0.0061))
+    fingers += _finger("Little", (0.0069, 0.0063, 0.0058, 0.0054))
     finger_groups: dict[str, list[S.SDF]] = {}
     for bone, fn in fingers:
         key = bone[len("left") :].rstrip("abcdefghijklmnopqrstuvwxyz")

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation as R
 
-from woz_app.character.builder.kinematics import forward, leg_ik
+from woz_app.character.builder.kinematics import forward, leg_ik, min_arc
 from woz_app.character.builder.rig import REST
 
 __all__ = ["BASE", "CLIPS", "base_rotations", "clip_documents"]
@@ -42,6 +42,27 @@ def _arm(side: float, down: float, fwd: float, elbow: float, twist: float = 0.0)
     upper = ry(-side * fwd) * rz(-side * down) * rx(side * twist)
     lower = ry(-side * elbow)
     return {f"{nm}UpperArm": upper, f"{nm}LowerArm": lower}
+
+
+def _reach(
+    side: float,
+    upper: tuple[float, float, float],
+    fore: tuple[float, float, float],
+    twist: float = 0.0,
+) -> dict[str, R]:
+    """Arm pose from directions, in the side's frame ``(out, up, forward)``.
+
+    ``upper`` and ``fore`` are where the upper arm and forearm point; ``twist`` (degrees)
+    turns the forearm (and hand) about its own axis, + turning the palm inward/up.
+    """
+    nm = "left" if side > 0 else "right"
+    rest = np.array([side, 0.0, 0.0])
+    u = np.array([side * upper[0], upper[1], upper[2]])
+    f = np.array([side * fore[0], fore[1], fore[2]])
+    q_up = min_arc(rest, u)
+    f_n = f / np.linalg.norm(f)
+    w_lo = R.from_rotvec(-side * np.radians(twist) * f_n) * min_arc(q_up.apply(rest), f) * q_up
+    return {f"{nm}UpperArm": q_up, f"{nm}LowerArm": q_up.inv() * w_lo}
 
 
 def _fingers(side: float, curl: float) -> dict[str, R]:
@@ -229,27 +250,18 @@ def head_shake() -> dict[str, Any]:
 
 
 def wave() -> dict[str, Any]:
-    """Raise the right hand and wave three times."""
-    up = _compose(_arm(-1.0, -30.0, 18.0, 0.0), {"rightLowerArm": rz(-78.0) * rx(-70.0)})
-    keys: Keys = [(0.0, {})]
+    """Raise the right hand beside the head and wave three times."""
+
+    def up(swing: float) -> dict[str, R]:
+        return _reach(-1.0, (0.85, 0.35, 0.25), (swing, 1.0, 0.12), 80.0) | _fingers(-1.0, 3.0)
+
+    keys: Keys = [(0.0, {}), (0.55, up(0.0))]
     t = 0.55
-    keys.append((t, up | {"rightHand": rz(0.0)} | _fingers(-1.0, 3.0)))
-    for i in range(3):
-        for k, a in ((0.18, 18.0), (0.36, -14.0)):
-            keys.append(
-                (
-                    t + k,
-                    up
-                    | {
-                        "rightHand": ry(a * 0.4) * rz(a * 0.3),
-                        "rightLowerArm": rz(-78.0 + a * 0.5) * rx(-70.0),
-                    }
-                    | _fingers(-1.0, 3.0),
-                )
-            )
+    for _ in range(3):
+        keys.append((t + 0.18, up(0.35) | {"rightHand": rz(-8.0)}))
+        keys.append((t + 0.36, up(-0.25) | {"rightHand": rz(8.0)}))
         t += 0.36
-        del i
-    keys.append((t + 0.2, up | _fingers(-1.0, 3.0)))
+    keys.append((t + 0.2, up(0.0)))
     keys.append((t + 0.8, {}))
     return _doc("wave", keys)
 
@@ -258,8 +270,8 @@ def shrug() -> dict[str, Any]:
     """Shoulders up, forearms out, palms up; back."""
     s = _compose(
         {"leftShoulder": rz(12.0), "rightShoulder": rz(-12.0), "head": rz(5.0) * rx(-3.0)},
-        _arm(1.0, 62.0, 30.0, 55.0, -60.0),
-        _arm(-1.0, 62.0, 30.0, 55.0, -60.0),
+        _reach(1.0, (0.3, -1.0, 0.1), (0.75, -0.15, 0.65), 95.0),
+        _reach(-1.0, (0.3, -1.0, 0.1), (0.75, -0.15, 0.65), 95.0),
     )
     return _doc(
         "shrug",
@@ -270,7 +282,7 @@ def shrug() -> dict[str, Any]:
 
 def point() -> dict[str, Any]:
     """Point forward with the right index finger."""
-    arm = _arm(-1.0, 18.0, 70.0, 6.0)
+    arm = _reach(-1.0, (0.25, -0.25, 1.0), (0.12, 0.02, 1.0), 60.0)
     hand: dict[str, R] = {}
     for f in ("Middle", "Ring", "Little"):
         for seg, k in (("Proximal", 1.0), ("Intermediate", 1.1), ("Distal", 0.9)):
@@ -286,17 +298,24 @@ def point() -> dict[str, Any]:
 
 
 def beat(name: str, side: float, amp: float, forward: float, count: int) -> dict[str, Any]:
-    """Speech beat: the forearm(s) drop and rebound ``count`` times."""
+    """Speech beat: the forearm(s) drop and rebound ``count`` times (``amp`` degrees)."""
     sides = (side,) if side != 0 else (1.0, -1.0)
+    fz = np.radians(forward)
+
+    def arm(s: float, drop: float) -> dict[str, R]:
+        d = np.radians(drop)
+        fore = (0.35 * np.cos(fz), -np.sin(d) - 0.15, np.cos(d))
+        return _reach(s, (0.2, -1.0, 0.28), fore, 70.0)
+
     ready: dict[str, R] = {}
     for s in sides:
-        ready |= _arm(s, 62.0, forward, 62.0, -35.0)
+        ready |= arm(s, 0.0)
     keys: Keys = [(0.0, {}), (0.35, ready)]
     t = 0.35
     for _ in range(count):
         hit: dict[str, R] = {}
         for s in sides:
-            hit |= _arm(s, 64.0, forward - 3.0, 62.0 - amp, -35.0)
+            hit |= arm(s, amp)
             hit[("left" if s > 0 else "right") + "Hand"] = rz(-s * amp * 0.6)
         keys.append((t + 0.16, hit))
         keys.append((t + 0.36, ready))
@@ -306,11 +325,11 @@ def beat(name: str, side: float, amp: float, forward: float, count: int) -> dict
 
 
 def thinking() -> dict[str, Any]:
-    """Hand to chin, head tilted, eyes up."""
+    """Right hand to the chin, the left forearm across the waist, head tilted."""
     p = _compose(
-        _arm(-1.0, 72.0, 65.0, 135.0, -80.0),
-        {"rightHand": rz(-25.0), "head": rz(-6.0) * rx(4.0), "neck": rx(3.0)},
-        _arm(1.0, 74.0, 25.0, 85.0, -80.0),
+        _reach(-1.0, (0.05, -0.86, 0.5), (-0.45, 0.88, 0.14), 100.0),
+        {"rightHand": rz(25.0), "head": rz(-6.0) * rx(4.0), "neck": rx(3.0)},
+        _reach(1.0, (0.12, -1.0, 0.3), (-0.85, 0.05, 0.55), 30.0),
     )
     return _doc(
         "thinking",
@@ -424,7 +443,10 @@ CLIPS: dict[str, Callable[[], dict[str, Any]]] = {
     "posture_hands_clasped": lambda: posture(
         "posture_hands_clasped",
         0.3,
-        _compose(_arm(1.0, 66.0, 38.0, 70.0, -40.0), _arm(-1.0, 66.0, 38.0, 70.0, -40.0)),
+        _compose(
+            _reach(1.0, (0.1, -1.0, 0.3), (-0.6, -0.45, 0.7), 60.0),
+            _reach(-1.0, (0.1, -1.0, 0.3), (-0.6, -0.45, 0.7), 60.0),
+        ),
     ),
     "nod_small": lambda: nod("nod_small", 7.0, 1),
     "nod_big": lambda: nod("nod_big", 15.0, 2),

@@ -118,6 +118,10 @@ def _primitives(
                     _u16_weights(piece.weights[used]), _U16, "VEC4", 34962, normalized=True
                 ),
             )
+            if piece.colors is not None:
+                rgba = np.round(np.clip(piece.colors[k][used], 0.0, 1.0) * 255.0)
+                rgba = rgba.astype(np.uint8)
+                attrs.COLOR_0 = buf.accessor(rgba, _U8, "VEC4", 34962, normalized=True)
             if used.size < 65536:
                 ind = buf.accessor(tri.astype(np.uint16).ravel(), _U16, "SCALAR", 34963)
             else:

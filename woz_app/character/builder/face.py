@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Final
 
 import numpy as np
+import numpy.typing as npt
 
 from woz_app.character.builder import sdf as S
 from woz_app.character.builder.eyes import vertex_normals
@@ -202,8 +203,19 @@ LOWER_LID: Final[dict[str, float]] = {"happy": 1.6, "relaxed": 0.5, "angry": 0.6
 """Multiples of the lower lid's lift each morph applies."""
 
 
+def kept_faces(n_before: int, mesh: TriMesh) -> npt.NDArray[np.bool_]:
+    """Return the mask of the faces the last :func:`cut_mouth` on ``mesh`` kept."""
+    mask = getattr(mesh, "kept", None)
+    if mask is None or mask.shape[0] != n_before:
+        return np.ones(n_before, dtype=bool)
+    return np.asarray(mask, dtype=bool)
+
+
 def cut_mouth(mesh: TriMesh) -> None:
-    """Remove the triangles that straddle the lip line, opening the mouth slit (in place)."""
+    """Remove the triangles that straddle the lip line, opening the mouth slit (in place).
+
+    The mask of kept faces is left in ``mesh.kept`` (see :func:`kept_faces`).
+    """
     p = mesh.positions
     f = mesh.faces
     y = p[f][:, :, 1]
@@ -212,6 +224,7 @@ def cut_mouth(mesh: TriMesh) -> None:
     straddle = (y.max(axis=1) > MOUTH_Y) & (y.min(axis=1) < MOUTH_Y)
     cut = straddle & (x < 0.93 * _W) & (z > 0.055)
     mesh.faces = f[~cut]
+    mesh.kept = ~cut  # type: ignore[attr-defined]
     # close the lips at rest: bring the slit's edge vertices to the lip line
     edge = np.unique(f[cut])
     xe = np.abs(p[edge, 0])
@@ -225,9 +238,9 @@ def teeth_mesh(lower: bool) -> TriMesh:
     ang = np.linspace(-0.95, 0.95, 21)
     rows = np.linspace(0.0, 1.0, 4)
     rad = 0.0235
-    cz = 0.0395
+    cz = 0.037
     top, bot = (
-        (MOUTH_Y - 0.0005, MOUTH_Y - 0.0095) if lower else (MOUTH_Y + 0.0105, MOUTH_Y + 0.0005)
+        (MOUTH_Y - 0.0035, MOUTH_Y - 0.0125) if lower else (MOUTH_Y + 0.0115, MOUTH_Y + 0.003)
     )
     pts = []
     for layer, dr in enumerate((0.0, -0.004)):
@@ -290,7 +303,7 @@ def brow_mesh(skin: S.SDF, side: float) -> TriMesh:
     v = np.linspace(-1.0, 1.0, 5)
     x = 0.011 + u * 0.044
     y = e[1] + 0.02 + 0.0055 * np.sin(np.pi * (u * 0.8 + 0.1)) - 0.003 * u
-    width = 0.0034 * (1.0 - 0.6 * u) + 0.0007
+    width = 0.003 * (1.0 - 0.65 * u) + 0.0006
     pts = []
     for i in range(u.size):
         for vv in v:

@@ -54,7 +54,7 @@ def _rot_y(deg: float) -> FloatArray:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
-SKULL = S.ellipsoid((0.0, 1.585, -0.02), (0.071, 0.083, 0.094))
+SKULL = S.ellipsoid((0.0, 1.59, -0.024), (0.0735, 0.09, 0.097))
 
 
 def _ear() -> S.SDF:
@@ -73,27 +73,27 @@ def _face_left() -> S.SDF:
     e = REST["leftEye"]
     shapes = [
         SKULL,
-        S.ellipsoid((0.0, 1.612, 0.008), (0.062, 0.056, 0.066)),  # forehead
-        S.ellipsoid((0.0, 1.556, 0.01), (0.057, 0.048, 0.062)),  # midface
-        S.ellipsoid((0.0, 1.513, 0.008), (0.044, 0.039, 0.06)),  # lower face
+        S.ellipsoid((0.0, 1.616, 0.008), (0.063, 0.059, 0.066)),  # forehead
+        S.ellipsoid((0.0, 1.556, 0.01), (0.055, 0.048, 0.062)),  # midface
+        S.ellipsoid((0.0, 1.513, 0.007), (0.044, 0.039, 0.06)),  # lower face
         S.ellipsoid((0.0, 1.48, 0.05), (0.019, 0.016, 0.024)),  # chin
         S.round_cone((0.047, 1.515, -0.014), (0.014, 1.476, 0.046), 0.01, 0.011),  # jaw line
         S.ellipsoid((0.044, 1.563, 0.04), (0.02, 0.013, 0.021)),  # cheekbone
-        S.ellipsoid((0.032, 1.535, 0.044), (0.02, 0.024, 0.022)),  # cheek
+        S.ellipsoid((0.031, 1.543, 0.045), (0.018, 0.02, 0.02)),  # cheek
         S.ellipsoid((0.0, 1.601, 0.052), (0.05, 0.012, 0.02)),  # brow ridge
         S.ellipsoid((0.049, 1.577, 0.045), (0.011, 0.017, 0.014)),  # orbital rim
     ]
     face = S.smooth_union(0.013, *shapes)
     # fill the orbit around the eyeball so that the lids sit in the face, then hollow the
     # socket the eyeball and lids live in
-    face = S.smooth_union(0.008, face, S.ellipsoid(e, (0.0145, 0.0158, 0.0112)))
+    face = S.smooth_union(0.008, face, S.ellipsoid(e, (0.0142, 0.0149, 0.012)))
     pit = S.sphere(e, EYE_RADIUS + 0.0017)
     face = S.smooth_subtract(0.009, face, pit)
     nose = S.smooth_union(
-        0.006,
+        0.008,
         S.round_cone((0.0, 1.59, 0.067), (0.0, 1.556, 0.0885), 0.0056, 0.0064),
         S.sphere((0.0, 1.5525, 0.0875), 0.0081),
-        S.ellipsoid((0.0091, 1.5445, 0.0775), (0.0047, 0.0052, 0.006)),
+        S.ellipsoid((0.0088, 1.5455, 0.0772), (0.0044, 0.005, 0.0052)),
         S.round_cone((0.0, 1.543, 0.0855), (0.0, 1.536, 0.0795), 0.0033, 0.0038),
     )
     nose = S.transformed(nose, (0.0, -0.0035, -0.001), np.eye(3))
@@ -101,7 +101,7 @@ def _face_left() -> S.SDF:
     nostril = S.ellipsoid((0.0055, 1.534, 0.0802), (0.0019, 0.0011, 0.0028))
     face = S.smooth_subtract(0.0012, face, nostril)
     upper = S.ellipsoid((0.0, 1.5115, 0.0665), (0.0212, 0.006, 0.0088))
-    lower = S.ellipsoid((0.0, 1.4995, 0.0648), (0.0195, 0.0068, 0.009))
+    lower = S.ellipsoid((0.0, 1.5, 0.0645), (0.019, 0.0063, 0.0086))
     face = S.smooth_union(0.007, face, upper)
     face = S.smooth_union(0.007, face, lower)
     chin_groove = S.ellipsoid((0.0, 1.4905, 0.0728), (0.013, 0.0025, 0.003))
@@ -112,7 +112,7 @@ def _face_left() -> S.SDF:
         np.array([0.0, 1.43, -0.026]),
         (1.0, 1.0, 1.08),
     )
-    return S.smooth_union(0.022, face, neck)
+    return S.smooth_union(0.012, face, neck)
 
 
 def hair_thickness(p: FloatArray) -> FloatArray:
@@ -146,17 +146,22 @@ def hair_thickness(p: FloatArray) -> FloatArray:
     return np.asarray(mask * mask * (3.0 - 2.0 * mask) * crown)
 
 
-FRINGE = S.transformed(
-    S.ellipsoid((0.0, 0.0, 0.0), (0.058, 0.0125, 0.034)),
-    (-0.006, 1.6375, 0.046),
-    np.array([[np.cos(0.2), -np.sin(0.2), 0.0], [np.sin(0.2), np.cos(0.2), 0.0], [0.0, 0.0, 1.0]]),
-)
+def bob_thickness(p: FloatArray) -> FloatArray:
+    """Return the thickness (m) of a chin-length bob over the skull behind the temples.
+
+    It grows smoothly from nothing in front of the ears to about 2 cm at the back and sides
+    (covering the ears) and ends just above the jaw line, so it leaves no crease on the skin.
+    """
+    y, z = p[:, 1], p[:, 2]
+    grow = _smoothstep(0.035, -0.02, z)
+    bottom = _smoothstep(1.5, 1.52, y + 0.25 * np.maximum(z + 0.02, 0.0))
+    return np.asarray(0.019 * grow * bottom)
 
 
 def hair_field(p: FloatArray) -> FloatArray:
-    """Return the hair volume: the skull grown by :func:`hair_thickness`."""
-    cap = SKULL(p) - hair_thickness(p)
-    return np.asarray(cap)
+    """Return the hair volume: the skull grown by the hair and bob thickness."""
+    t = np.maximum(hair_thickness(p), bob_thickness(p))
+    return np.asarray(SKULL(p) - t)
 
 
 def head_field() -> tuple[S.SDF, S.SDF]:
@@ -167,14 +172,14 @@ def head_field() -> tuple[S.SDF, S.SDF]:
         # the neck ends (closed) inside the sweater
         return np.asarray(np.maximum(face(p), 1.36 - p[:, 1]))
 
-    return S.smooth_union(0.002, skin, hair_field), skin
+    return S.smooth_union(0.006, skin, hair_field), skin
 
 
 def hair_region(p: FloatArray) -> FloatArray:
     """Return > 0 on the hair, < 0 on the skin (zero along the hairline)."""
     _, skin = head_field()
     del skin
-    return np.asarray(hair_thickness(p) - 0.0012)
+    return np.asarray(np.maximum(hair_thickness(p), bob_thickness(p)) - 0.0012)
 
 
 def lip_region(p: FloatArray) -> FloatArray:
@@ -184,7 +189,7 @@ def lip_region(p: FloatArray) -> FloatArray:
     span = np.clip(1.0 - xn**2, 0.0, 1.0)
     top = MOUTH_Y + 0.0105 * span**0.55 + 0.0012 * np.exp(-(((x - 0.0055) / 0.0035) ** 2))
     top = top - 0.0013 * np.exp(-((x / 0.0025) ** 2))
-    bot = MOUTH_Y - 0.0125 * span**0.7
+    bot = MOUTH_Y - 0.0115 * span**0.7
     inside = np.minimum.reduce([top - y, y - bot, 0.4 * (MOUTH_HALF_WIDTH - x)])
     return np.asarray(np.where(z > 0.055, inside, -0.01))
 

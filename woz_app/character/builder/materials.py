@@ -30,9 +30,10 @@ MATERIALS: dict[str, MaterialSpec] = {
     m.name: m
     for m in (
         MaterialSpec("skin", srgb(226, 176, 148), 0.62),
+        MaterialSpec("head", (1.0, 1.0, 1.0, 1.0), 0.6),  # coloured by COLOR_0
         MaterialSpec("lips", srgb(196, 118, 112), 0.48),
         MaterialSpec("hair", srgb(74, 48, 34), 0.7),
-        MaterialSpec("brows", srgb(62, 42, 30), 0.8),
+        MaterialSpec("brows", srgb(84, 58, 42), 0.8),
         MaterialSpec("sclera", srgb(240, 236, 230), 0.3),
         MaterialSpec("iris", srgb(92, 112, 84), 0.25),
         MaterialSpec("irisRing", srgb(46, 56, 44), 0.25),

@@ -33,27 +33,11 @@ _LEFT: dict[str, tuple[float, float, float]] = {
     "ThumbMetacarpal": (0.685, 1.362, 0.005),
     "ThumbProximal": (0.718, 1.352, 0.034),
     "ThumbDistal": (0.746, 1.349, 0.052),
-    "IndexProximal": (0.762, 1.373, 0.023),
-    "IndexIntermediate": (0.805, 1.371, 0.025),
-    "IndexDistal": (0.831, 1.369, 0.026),
-    "MiddleProximal": (0.765, 1.375, 0.003),
-    "MiddleIntermediate": (0.813, 1.373, 0.003),
-    "MiddleDistal": (0.843, 1.371, 0.003),
-    "RingProximal": (0.760, 1.373, -0.016),
-    "RingIntermediate": (0.805, 1.371, -0.017),
-    "RingDistal": (0.833, 1.369, -0.018),
-    "LittleProximal": (0.752, 1.370, -0.033),
-    "LittleIntermediate": (0.787, 1.368, -0.035),
-    "LittleDistal": (0.808, 1.366, -0.036),
 }
 _LEFT_END: dict[str, tuple[float, float, float]] = {
     "Hand": (0.75, 1.375, -0.005),
     "Toes": (0.106, 0.014, 0.175),
     "ThumbDistal": (0.768, 1.347, 0.066),
-    "IndexDistal": (0.853, 1.367, 0.027),
-    "MiddleDistal": (0.866, 1.369, 0.003),
-    "RingDistal": (0.855, 1.367, -0.019),
-    "LittleDistal": (0.827, 1.364, -0.037),
 }
 _TRUNK: dict[str, tuple[float, float, float]] = {
     "hips": (0.0, 0.935, 0.0),
@@ -74,6 +58,31 @@ _TRUNK_END: dict[str, tuple[float, float, float]] = {
 }
 
 
+# fingers fan out from the knuckles: knuckle, fan angle (deg, + towards the thumb), lengths
+_FINGERS: dict[str, tuple[tuple[float, float, float], float, tuple[float, float, float]]] = {
+    "Index": ((0.762, 1.373, 0.022), 7.0, (0.043, 0.026, 0.022)),
+    "Middle": ((0.765, 1.375, 0.003), 1.0, (0.048, 0.030, 0.023)),
+    "Ring": ((0.760, 1.373, -0.015), -6.0, (0.045, 0.028, 0.022)),
+    "Little": ((0.752, 1.370, -0.031), -13.0, (0.035, 0.021, 0.019)),
+}
+
+
+def _finger_points() -> tuple[dict[str, tuple[float, float, float]], dict[str, tuple[float, ...]]]:
+    """Return the left fingers' joint positions and tip points."""
+    joints: dict[str, tuple[float, float, float]] = {}
+    tips: dict[str, tuple[float, ...]] = {}
+    for name, (knuckle, fan, lengths) in _FINGERS.items():
+        d = np.array([np.cos(np.radians(fan)), -0.05, np.sin(np.radians(fan))])
+        d /= np.linalg.norm(d)
+        pts = [np.array(knuckle)]
+        for length in lengths:
+            pts.append(pts[-1] + d * length)
+        for seg, pt in zip(("Proximal", "Intermediate", "Distal"), pts[:3], strict=True):
+            joints[f"{name}{seg}"] = (float(pt[0]), float(pt[1]), float(pt[2]))
+        tips[f"{name}Distal"] = tuple(float(v) for v in pts[3])
+    return joints, tips
+
+
 def mirror(p: tuple[float, float, float]) -> tuple[float, float, float]:
     """Mirror a point from the character's left (+X) to the right (-X)."""
     return (-p[0], p[1], p[2])
@@ -82,12 +91,13 @@ def mirror(p: tuple[float, float, float]) -> tuple[float, float, float]:
 def _build() -> tuple[dict[str, FloatArray], dict[str, FloatArray]]:
     rest: dict[str, FloatArray] = {k: np.array(v) for k, v in _TRUNK.items()}
     end: dict[str, FloatArray] = {k: np.array(v) for k, v in _TRUNK_END.items()}
-    for part, pos in _LEFT.items():
+    fingers, tips = _finger_points()
+    for part, pos in (_LEFT | fingers).items():
         rest["left" + part] = np.array(pos)
         rest["right" + part] = np.array(mirror(pos))
-    for part, pos in _LEFT_END.items():
-        end["left" + part] = np.array(pos)
-        end["right" + part] = np.array(mirror(pos))
+    for part, tip in (_LEFT_END | tips).items():
+        end["left" + part] = np.array(tip)
+        end["right" + part] = np.array(mirror((tip[0], tip[1], tip[2])))
     return rest, end
 
 

@@ -280,7 +280,7 @@ def _build_graph(b: Builder, n: Node) -> Motion:
     key = id(n)
     transitions = b.cache.get(key)
     if transitions is None:
-        transitions = find_transitions(clips, **params)
+        transitions = tuple(find_transitions(clips, **params))
         b.cache[key] = transitions
     return MotionGraph(
         clips,

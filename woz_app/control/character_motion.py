@@ -1,0 +1,75 @@
+"""What a character runs: its behaviour file, loaded with clip loaders fitted to its skeleton.
+
+``<Keyframes src=…>`` in a character's ``behaviour.xml`` may name woz clip JSON, BVH, glTF/VRM
+animations (``file.glb#clip``) or VRMA files; :func:`behaviour_loaders` registers the
+character package's loaders with the motion package, fitted to the character's skeleton
+(:func:`woz_app.character.clip_files.clip_loaders`), so a BVH clip plays on this character's
+rest pose.  :func:`load_character_motion` gives the desk its motion: the behaviour's ``main``,
+or the built-in idle motion when there is no behaviour or it cannot be loaded (reported, so the
+desk always starts).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from woz_app.character.clip_files import clip_loaders
+from woz_app.character.model import Character
+from woz_app.control.idle import idle_motion
+from woz_app.errors import WozError
+from woz_app.motion import ClipLoaders, Motion, load_behaviour
+
+__all__ = ["behaviour_loaders", "behaviour_path", "load_character_motion"]
+
+
+def behaviour_loaders(character: Character | None = None) -> ClipLoaders:
+    """Return clip loaders for every clip file type, fitted to ``character`` when given."""
+    return ClipLoaders(clip_loaders(None if character is None else character.skeleton))
+
+
+def behaviour_path(character: Character | None, folder: Path | None = None) -> Path | None:
+    """Return the behaviour file a character runs, or ``None``.
+
+    ``character.toml``'s ``behaviour`` when the character has settings; otherwise a
+    ``behaviour.xml`` next to the model in ``folder`` (a character folder without
+    ``character.toml``).  A bare model file has none.
+    """
+    if character is not None and isinstance(character.settings, dict):
+        behaviour = character.settings.get("behaviour")
+        if isinstance(behaviour, Path):
+            return behaviour
+        if "character_dir" in character.settings:
+            return None
+    if folder is not None and folder.is_dir():
+        fallback = folder / "behaviour.xml"
+        return fallback if fallback.is_file() else None
+    return None
+
+
+def load_character_motion(
+    behaviour: Path | None,
+    character: Character | None,
+    report: Callable[[str], object],
+    seed: int | None = None,
+) -> Motion:
+    """Return the behaviour's ``main`` motion, or :func:`~woz_app.control.idle_motion`.
+
+    Parameters
+    ----------
+    behaviour
+        The behaviour file, or ``None`` (the idle motion runs).
+    character
+        The character whose skeleton the clips are fitted to (``None``: unfitted).
+    report
+        Receives a message when the file cannot be loaded (the idle motion runs then).
+    seed
+        Overrides the file's seed.
+    """
+    if behaviour is None:
+        return idle_motion()
+    try:
+        return load_behaviour(behaviour, seed, loaders=behaviour_loaders(character)).main
+    except (WozError, OSError, ValueError) as exc:
+        report(f"The behaviour {behaviour} cannot be loaded ({exc}); the idle motion runs.")
+        return idle_motion()
