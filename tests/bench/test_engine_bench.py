@@ -24,6 +24,7 @@ def test_json_last_line(capsys: pytest.CaptureFixture[str]) -> None:
         "joints",
         "morphs",
         "characters_per_core_at_90hz",
+        "characters_per_core_measured",
     ):
         assert key in result
     assert result["joints"] >= 55 and result["morphs"] >= 25

@@ -34,7 +34,8 @@ def test_log_exp_roundtrip_and_matches_rotvec(q: np.ndarray) -> None:
 @settings(deadline=None)
 @given(unit_quats(), unit_quats(), st.floats(0, 1))
 def test_slerp_matches_scipy(a: np.ndarray, b: np.ndarray, w: float) -> None:
-    assume(abs(float(np.dot(a, b))) > 1e-6)  # 180° apart: both arcs are shortest
+    # near 180° apart both arcs are (almost) shortest and the two libraries may pick differently
+    assume(abs(float(np.dot(a, b))) > 1e-3)
     expected = Slerp([0, 1], Rotation.from_quat([a, b]))([w]).as_quat()[0]
     got = quat.slerp(a, b, w)
     assert same_rotation(got, expected, 1e-8)

@@ -5,22 +5,25 @@ the benchmark exercises the XML path too.  Its clips are generated (deterministi
 :func:`generate_clips` into a temporary folder: an idle loop over all 55 humanoid joints (10
 keys/s), four posture clips (6 s), four proxemic clips (a 4 s stand, 1.2 s steps), a nod, six
 arm-and-finger gestures (30 keys/s) and three utterances whose lip sync keys 15 viseme morphs
-at 100 keys/s.  The layout has the
-55 VRM bones and 33 morphs (18 presets + 15 ``viseme_*``).
+at 100 keys/s.  The layout has the 55 VRM bones and 33 morphs (18 presets + 15 ``viseme_*``).
 
 The run samples ``main`` at 90 Hz for ``--seconds`` simulated seconds (default 60).  Each
 frame feeds the gaze inputs (a simulated head tracker: the participant's head position for the
-``LookAt`` layer, plus small eye offsets), and a fixed script sends utterance,
-posture and proxemic events and toggles the participant-speaking input; every frame's work
-(feeds + events + sampling) is timed with :func:`time.perf_counter`.  The last line of output
-is one JSON object: ``frame_ms_p50``, ``frame_ms_p99``, ``frame_ms_mean``, ``frame_ms_max``,
+``LookAt`` layer, plus small eye offsets), and a fixed script sends utterance, posture and
+proxemic events and toggles the participant-speaking input; every frame's work (feeds +
+events + sampling) is timed with :func:`time.perf_counter`.  The last line of output is one
+JSON object: ``frame_ms_p50``, ``frame_ms_p99``, ``frame_ms_mean``, ``frame_ms_max``,
 ``nodes``, ``joints``, ``morphs``, ``frames``, ``load_ms`` and
 ``characters_per_core_at_90hz`` = 11.11 ms / ``frame_ms_mean`` (a throughput figure; the
 p99-based ``characters_per_core_at_90hz_p99`` = 11.11 / ``frame_ms_p99`` is the conservative
-one).  ``frame_cpu_ms_p50/p99`` time the same work with :func:`time.thread_time` (CPU
-time of this thread), which leaves out time the OS gave to other processes: on a shared,
-loaded machine the wall-clock p99 mostly measures the neighbours.  ``--profile`` prints a
-pyinstrument profile of the loop to stderr.
+one).  With ``--characters N`` (default 8) N independent instances are then sampled together
+for up to 10 s: ``multi_frame_ms_mean/p99`` and ``characters_per_core_measured`` =
+N · 11.11 ms / ``multi_frame_ms_mean``.
+
+``frame_cpu_ms_p50/p99`` time the same work with :func:`time.thread_time` (CPU time of this
+thread), which leaves out time the OS gave to other processes: on a shared, loaded machine
+the wall-clock p99 mostly measures the neighbours.  ``--profile`` prints a pyinstrument
+profile of the single-character loop to stderr.
 """
 
 from __future__ import annotations
@@ -175,15 +178,13 @@ def _script(seconds: float) -> dict[int, list[tuple[str, str, float]]]:
     return actions
 
 
-def measure(
-    seconds: float = 60.0, seed: int | None = None, profile: bool = False
-) -> dict[str, Any]:
-    """Run the benchmark (see the module docstring) and return its figures."""
-    with tempfile.TemporaryDirectory(prefix="woz-bench-") as tmp:
-        start = time.perf_counter()
-        behaviour = load_reference(Path(tmp), seed)
-        load_ms = (time.perf_counter() - start) * 1e3
-    main = behaviour.main
+def _frames(
+    behaviour: Any, mains: list[Any], seconds: float, profile: bool = False
+) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any], float]:
+    """Time ``frames`` of feeding, events and sampling every motion of ``mains``.
+
+    Returns per-frame wall and thread-CPU seconds and a checksum of the output.
+    """
     frames = round(seconds * RATE_HZ)
     script = _script(seconds)
     times = np.empty(frames)
@@ -203,33 +204,48 @@ def measure(
         behaviour.feed("participant_head", t, head)
         behaviour.feed("eye_yaw", t, 3.0 * math.sin(1.1 * t))
         behaviour.feed("eye_pitch", t, 1.0 * math.sin(0.9 * t))
-        for kind, name, value in script.get(i, ()):
-            if kind == "event":
-                main.send(name, t)
-            else:
+        actions = script.get(i, ())
+        for kind, name, value in actions:
+            if kind == "input":
                 behaviour.feed(name, t, value)
-        pose = main.sample(t)
+        for main in mains:
+            for kind, name, _ in actions:
+                if kind == "event":
+                    main.send(name, t)
+            pose = main.sample(t)
         times[i] = time.perf_counter() - t0
         cpu[i] = time.thread_time() - c0
         checksum += float(pose.weights[0])
     if profiler is not None:
         profiler.stop()
         print(profiler.output_text(unicode=False, color=False), file=sys.stderr)
-    ms = times * 1e3
+    return times * 1e3, cpu * 1e3, checksum
+
+
+def measure(
+    seconds: float = 60.0, seed: int | None = None, profile: bool = False, characters: int = 8
+) -> dict[str, Any]:
+    """Run the benchmark (see the module docstring) and return its figures."""
+    with tempfile.TemporaryDirectory(prefix="woz-bench-") as tmp:
+        start = time.perf_counter()
+        behaviour = load_reference(Path(tmp), seed)
+        load_ms = (time.perf_counter() - start) * 1e3
+    main = behaviour.main
+    ms, cpu, checksum = _frames(behaviour, [main], seconds, profile)
     mean = float(ms.mean())
     p99 = float(np.percentile(ms, 99))
     budget = 1000.0 / RATE_HZ
-    return {
+    result: dict[str, Any] = {
         "frame_ms_p50": round(float(np.percentile(ms, 50)), 4),
         "frame_ms_p99": round(p99, 4),
         "frame_ms_mean": round(mean, 4),
         "frame_ms_max": round(float(ms.max()), 4),
-        "frame_cpu_ms_p50": round(float(np.percentile(cpu * 1e3, 50)), 4),
-        "frame_cpu_ms_p99": round(float(np.percentile(cpu * 1e3, 99)), 4),
+        "frame_cpu_ms_p50": round(float(np.percentile(cpu, 50)), 4),
+        "frame_cpu_ms_p99": round(float(np.percentile(cpu, 99)), 4),
         "nodes": main.count_nodes(),
         "joints": behaviour.layout.n_joints,
         "morphs": behaviour.layout.n_morphs,
-        "frames": frames,
+        "frames": len(ms),
         "seconds": seconds,
         "rate_hz": RATE_HZ,
         "load_ms": round(load_ms, 1),
@@ -238,6 +254,21 @@ def measure(
         "characters_per_core_basis": "11.11 ms / frame_ms_mean (p99 variant: / frame_ms_p99)",
         "checksum": round(checksum, 6),
     }
+    if characters > 1:
+        # measured: that many independent instances sampled together every frame
+        mains = [behaviour["main"] for _ in range(characters)]
+        multi, multi_cpu, _ = _frames(behaviour, mains, min(seconds, 10.0))
+        multi_mean = float(multi.mean())
+        result.update(
+            {
+                "multi_characters": characters,
+                "multi_frame_ms_mean": round(multi_mean, 4),
+                "multi_frame_ms_p99": round(float(np.percentile(multi, 99)), 4),
+                "multi_frame_cpu_ms_p99": round(float(np.percentile(multi_cpu, 99)), 4),
+                "characters_per_core_measured": round(characters * budget / multi_mean, 1),
+            }
+        )
+    return result
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -245,6 +276,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=60.0, help="simulated seconds (60)")
     parser.add_argument("--seed", type=int, default=None, help="behaviour seed (file's: 1)")
     parser.add_argument("--profile", action="store_true", help="pyinstrument profile to stderr")
+    parser.add_argument(
+        "--characters",
+        type=int,
+        default=8,
+        help="also sample this many characters together (up to 10 s) for a measured "
+        "characters-per-core figure (default 8; 1 skips it)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -252,7 +290,12 @@ def run(args: argparse.Namespace) -> int:
     from woz_app.errors import WozError
 
     try:
-        result = measure(float(args.seconds), args.seed, bool(getattr(args, "profile", False)))
+        result = measure(
+            float(args.seconds),
+            args.seed,
+            bool(getattr(args, "profile", False)),
+            int(getattr(args, "characters", 8)),
+        )
     except (WozError, OSError, ValueError) as exc:
         print(f"woz-app bench engine: {exc}", file=sys.stderr)
         return 1

@@ -254,26 +254,25 @@ class ClipLayer(Motion):
         return min(self.blend, 0.5 * d) if math.isfinite(d) and d > 0.0 else self.blend
 
     def _grow_layout(self, clip: ClipData) -> None:
+        """Extend the layout by the clip's channels (call right before a new fade capture)."""
         layout = self.layout.extended(clip.rotations.keys(), clip.weights.keys())
         if layout is self.layout:
             return
         self.layout = layout
-        # the fade in progress holds a pose on the old layout: move it too (Fade has no API)
-        fade_source = self._fade._source if self._fade.active else None
-        if fade_source is not None:
-            self._fade._source = fade_source.with_layout(layout)
+        self._fade.active = False  # its arrays are on the old layout; the caller re-captures
         if self._last is not None:
             self._last = (self._last[0], self._last[1].with_layout(layout))
         if self._active is not None:
             self._active.motion.set_layout(layout)
 
     def _begin(self, t: float, base: Pose, clip: ClipData, loop: bool) -> Pose:
-        self._grow_layout(clip)
-        base = base.with_layout(self.layout)
         current = self._fade.apply(t, self._target(t, base))
         if self._active is not None:  # replaced: the base goes on from where this one left
             self._keep_root(t, self._active)
             base = self._carried(self.base.sample(t))
+        self._grow_layout(clip)
+        current = current.with_layout(self.layout)
+        base = base.with_layout(self.layout)
         motion = Reposition(Keyframes(clip, layout=self.layout))
         motion.start_from(current)
         self._capture(t, current, self._window(motion))

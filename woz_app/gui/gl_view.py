@@ -22,6 +22,7 @@ from PySide6.QtOpenGLWidgets import QOpenGLWidget
 from PySide6.QtWidgets import QWidget
 
 from woz_app.control import FrameStats
+from woz_app.gui.surface import is_software_renderer
 from woz_app.motion import Pose
 from woz_app.render import OrbitCamera
 from woz_app.render.framebuffer import FramebufferRenderer
@@ -93,8 +94,7 @@ class CharacterView(QOpenGLWidget):
     @property
     def software_gl(self) -> bool:
         """Whether OpenGL runs on the CPU (Mesa llvmpipe/softpipe): expect low frame rates."""
-        info = self.gl_info.lower()
-        return any(name in info for name in ("llvmpipe", "softpipe", "swrast"))
+        return is_software_renderer(self.gl_info)
 
     @property
     def ready(self) -> bool:

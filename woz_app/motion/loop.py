@@ -106,7 +106,7 @@ class Loop(Switcher):
             d, period = self._shape()
             if not math.isfinite(d):
                 return t
-            return t - self._cycle_of(t, period) * period
+            return _phase(t, self._cycle_of(t, period), period)
         return super().child_time(child, t)
 
     def _cycle_of(self, t: float, period: float) -> int:
@@ -126,10 +126,20 @@ class Loop(Switcher):
         if not math.isfinite(d):
             return child.sample(t)
         k = self._cycle_of(t, period)
-        tau = max(0.0, t - k * period)
+        tau = _phase(t, k, period)
         pose = child.sample(tau)
         s = d - period
         if k > 0 and s > 0.0 and tau < s:
             prev = child.sample(tau + period)
             return ops.crossfade(prev, pose, ops.smoothstep(tau / s))
         return pose
+
+
+def _phase(t: float, cycle: int, period: float) -> float:
+    """Time within ``cycle``, snapped to a 1 ns grid.
+
+    ``t - k·period`` carries rounding error that differs between cycles (0.6 − 0.55 and
+    1.7 − 3·0.55 differ in the 16th digit); snapping makes every cycle sample the child at the
+    same time, so a step key exactly on the phase is seen identically in every cycle.
+    """
+    return max(0.0, round(t - cycle * period, 9))

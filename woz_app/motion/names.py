@@ -36,16 +36,17 @@ _ARMS = tuple(
     for side in ("left", "right")
     for part in ("Shoulder", "UpperArm", "LowerArm", "Hand")
 )
+_FINGER_SEGMENTS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("Thumb", ("Metacarpal", "Proximal", "Distal")),
+    ("Index", ("Proximal", "Intermediate", "Distal")),
+    ("Middle", ("Proximal", "Intermediate", "Distal")),
+    ("Ring", ("Proximal", "Intermediate", "Distal")),
+    ("Little", ("Proximal", "Intermediate", "Distal")),
+)
 _FINGERS = tuple(
     f"{side}{finger}{segment}"
     for side in ("left", "right")
-    for finger, segments in (
-        ("Thumb", ("Metacarpal", "Proximal", "Distal")),
-        ("Index", ("Proximal", "Intermediate", "Distal")),
-        ("Middle", ("Proximal", "Intermediate", "Distal")),
-        ("Ring", ("Proximal", "Intermediate", "Distal")),
-        ("Little", ("Proximal", "Intermediate", "Distal")),
-    )
+    for finger, segments in _FINGER_SEGMENTS
     for segment in segments
 )
 
@@ -95,13 +96,7 @@ def _parents() -> dict[str, str | None]:
         parent[f"{side}UpperArm"] = f"{side}Shoulder"
         parent[f"{side}LowerArm"] = f"{side}UpperArm"
         parent[f"{side}Hand"] = f"{side}LowerArm"
-        for finger, segments in (
-            ("Thumb", ("Metacarpal", "Proximal", "Distal")),
-            ("Index", ("Proximal", "Intermediate", "Distal")),
-            ("Middle", ("Proximal", "Intermediate", "Distal")),
-            ("Ring", ("Proximal", "Intermediate", "Distal")),
-            ("Little", ("Proximal", "Intermediate", "Distal")),
-        ):
+        for finger, segments in _FINGER_SEGMENTS:
             previous = f"{side}Hand"
             for segment in segments:
                 name = f"{side}{finger}{segment}"

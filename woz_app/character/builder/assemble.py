@@ -303,9 +303,7 @@ def _band_pieces() -> list[Piece]:
     sweater = body.sweater_part()
     out = []
     raw = sweater.field.body  # type: ignore[attr-defined]
-    collar = bands.ring_tube(
-        bands.neck_ring(raw, 0.0475, (0.0, -0.02), 48), 0.0095, 8, outward=0.001
-    )
+    collar = bands.ring_tube(bands.neck_ring(raw, 0.054, (0.0, -0.024), 48), 0.0095, 8, outward=0.0)
     hem_ring = bands.section_ring(raw, 0.937, (0.0, -0.01), 64)
     hem = bands.ring_tube(hem_ring, 0.0088, 8, outward=-0.001)
     for name, m in (("collar", collar), ("hem", hem)):

@@ -1,6 +1,6 @@
 """The head of the bundled character as a signed distance field: skull, face, ears, neck, hair.
 
-Landmarks (metres, world space; eyes at y = 1.578, chin at 1.455, crown of the hair at 1.68)
+Landmarks (metres, world space; eyes at y = 1.578, chin at 1.455, crown of the hair at 1.70)
 follow adult female proportions.  Eye pits are hollowed for separate eyeballs and lids
 (:mod:`woz_app.character.builder.eyes`); the mouth slit is cut after meshing
 (:mod:`woz_app.character.builder.face`).

@@ -17,7 +17,7 @@ from woz_app.motion.pose import FloatArray
 
 __all__ = ["BONES", "END", "HEIGHT", "PARENT", "REST", "children", "mirror", "segment"]
 
-HEIGHT: Final = 1.68
+HEIGHT: Final = 1.70
 """Standing height (top of the hair) in metres."""
 
 _LEFT: dict[str, tuple[float, float, float]] = {

@@ -1,0 +1,81 @@
+"""The builder's meshes: closed surfaces (no holes) and smooth-shading normals."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from woz_app.character.builder.assemble import build_pieces
+from woz_app.character.builder.head import MOUTH_HALF_WIDTH, MOUTH_Y
+
+pytestmark = pytest.mark.slow
+
+CLOSED = {
+    "sweater",
+    "collar",
+    "hem",
+    "trousers",
+    "left_shoe",
+    "right_shoe",
+    "left_hand",
+    "right_hand",
+}
+
+
+@pytest.fixture(scope="module")
+def pieces():
+    return {p.name: p for p in build_pieces()}
+
+
+def _boundary(piece) -> np.ndarray:
+    f = piece.geometry.faces
+    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    edges, count = np.unique(e, axis=0, return_counts=True)
+    return edges[count == 1]
+
+
+@pytest.mark.parametrize("name", sorted(CLOSED))
+def test_body_parts_are_closed(pieces, name):
+    assert _boundary(pieces[name]).size == 0
+
+
+def test_the_head_is_closed_except_for_the_mouth(pieces):
+    head = pieces["head"]
+    b = _boundary(head)
+    assert b.size > 0  # the mouth slit
+    mid = head.geometry.positions[b].mean(axis=1)
+    in_mouth = (
+        (np.abs(mid[:, 0]) < MOUTH_HALF_WIDTH)
+        & (np.abs(mid[:, 1] - MOUTH_Y) < 0.004)
+        & (mid[:, 2] > 0.05)
+    )
+    assert in_mouth.all()
+
+
+@pytest.mark.parametrize("name", ["head", "sweater", "left_hand", "trousers"])
+def test_normals_are_unit_and_smooth(pieces, name):
+    g = pieces[name].geometry
+    np.testing.assert_allclose(np.linalg.norm(g.normals, axis=1), 1.0, atol=1e-6)
+    f = g.faces
+    # neighbouring vertices' normals differ little: smooth shading, not facets
+    cos = np.einsum("ij,ij->i", g.normals[f[:, 0]], g.normals[f[:, 1]])
+    assert np.median(cos) > 0.97
+    # triangles face outward (agree with the vertex normals)
+    p = g.positions
+    fn = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
+    assert np.mean(np.einsum("ij,ij->i", fn, g.normals[f].sum(axis=1)) > 0) > 0.999
+
+
+def test_skin_weights_blend_over_the_joints(pieces):
+    """Vertices near the elbow mix upper and lower arm (no hard seam, no candy wrapper)."""
+    from woz_app.character.builder.rig import REST
+    from woz_app.character.builder.weights import BONE_INDEX
+
+    sweater = pieces["sweater"]
+    p = sweater.geometry.positions
+    near = np.linalg.norm(p - REST["leftLowerArm"], axis=1) < 0.05
+    w = np.zeros(p.shape[0])
+    for k in range(4):
+        w += np.where(sweater.joints[:, k] == BONE_INDEX["leftLowerArm"], sweater.weights[:, k], 0)
+    mixed = (w[near] > 0.15) & (w[near] < 0.85)
+    assert mixed.mean() > 0.3
