@@ -43,10 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``woz-app`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
     args_list = list(sys.argv[1:] if argv is None else argv)
-    if (
-        not args_list
-        or args_list[0].startswith("-")
-        and args_list[0] not in ("-h", "--help", "--version")
+    if not args_list or (
+        args_list[0].startswith("-") and args_list[0] not in ("-h", "--help", "--version")
     ):
         args_list = ["desk", *args_list]
     parser = build_parser()

@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from woz_app.character.builder.clips import BASE, CLIPS
 from woz_app.character.builder.files import VISEME_MAP
-from woz_app.character.builder.head import EYE_RADIUS
+from woz_app.character.builder.head import EYE_RADIUS, MOUTH_Y
 from woz_app.character.builder.kinematics import forward
 from woz_app.character.builder.rig import REST
 from woz_app.motion import Pose
@@ -239,9 +239,9 @@ def test_open_eyes_show_the_iris(character, deformer):
 def test_aa_opens_the_jaw(deformer):
     rest = _rest(deformer)
     p = np.array(deformer.deform_pose(_pose(weights={"aa": 1.0}))[0])
-    chin = _near(rest, (0.0, 1.475, 0.07), 0.008)
-    lower_lip = _near(rest, (0.0, 1.499, 0.073), 0.005)
-    upper_lip = _near(rest, (0.0, 1.5135, 0.0745), 0.005)
+    chin = _near(rest, (0.0, MOUTH_Y - 0.0305, 0.07), 0.008)
+    lower_lip = _near(rest, (0.0, MOUTH_Y - 0.0065, 0.073), 0.005)
+    upper_lip = _near(rest, (0.0, MOUTH_Y + 0.008, 0.0745), 0.005)
     assert chin.size and lower_lip.size and upper_lip.size
     assert (rest[chin, 1] - p[chin, 1]).mean() > 0.008
     assert (rest[lower_lip, 1] - p[lower_lip, 1]).mean() > 0.008
@@ -251,7 +251,7 @@ def test_aa_opens_the_jaw(deformer):
 def test_jaw_bone_also_opens_the_mouth(deformer):
     rest = _rest(deformer)
     p = np.array(deformer.deform_pose(_pose({"jaw": (12.0, 0.0, 0.0)}))[0])
-    chin = _near(rest, (0.0, 1.475, 0.07), 0.008)
+    chin = _near(rest, (0.0, MOUTH_Y - 0.0305, 0.07), 0.008)
     assert (rest[chin, 1] - p[chin, 1]).mean() > 0.006
 
 
@@ -268,16 +268,16 @@ def test_every_morph_moves_the_face(deformer, morph):
 @pytest.mark.parametrize(
     "morph,point,direction",
     [
-        ("happy", (0.023, 1.506, 0.066), (0.0, 1.0, 0.0)),  # mouth corners up
-        ("sad", (0.023, 1.506, 0.066), (0.0, -1.0, 0.0)),  # mouth corners down
+        ("happy", (0.023, MOUTH_Y + 0.0005, 0.066), (0.0, 1.0, 0.0)),  # mouth corners up
+        ("sad", (0.023, MOUTH_Y + 0.0005, 0.066), (0.0, -1.0, 0.0)),  # mouth corners down
         ("browsUp", (0.03, 1.603, 0.07), (0.0, 1.0, 0.0)),
         ("surprised", (0.03, 1.603, 0.07), (0.0, 1.0, 0.0)),
         ("angry", (0.014, 1.6, 0.075), (0.0, -1.0, 0.0)),
         ("browsConcern", (0.014, 1.6, 0.075), (0.0, 1.0, 0.0)),
-        ("ee", (0.023, 1.506, 0.066), (1.0, 0.0, 0.0)),  # corners out
-        ("ou", (0.023, 1.506, 0.066), (-1.0, 0.0, 0.0)),  # corners in
-        ("lipsClosed", (0.0, 1.5, 0.073), (0.0, 1.0, 0.0)),  # lower lip up
-        ("lipBite", (0.0, 1.498, 0.073), (0.0, 0.0, -1.0)),  # lower lip tucks in
+        ("ee", (0.023, MOUTH_Y + 0.0005, 0.066), (1.0, 0.0, 0.0)),  # corners out
+        ("ou", (0.023, MOUTH_Y + 0.0005, 0.066), (-1.0, 0.0, 0.0)),  # corners in
+        ("lipsClosed", (0.0, MOUTH_Y - 0.0055, 0.073), (0.0, 1.0, 0.0)),  # lower lip up
+        ("lipBite", (0.0, MOUTH_Y - 0.0075, 0.073), (0.0, 0.0, -1.0)),  # lower lip tucks in
     ],
 )
 def test_morphs_move_the_right_way(deformer, morph, point, direction):

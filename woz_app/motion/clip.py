@@ -1,5 +1,4 @@
-"""Keyframe data independent of where it came from: :class:`Track`, :class:`ClipData` and the
-woz clip JSON format.
+"""Keyframe data independent of its source: :class:`Track`, :class:`ClipData`, clip JSON.
 
 Loaders (woz clip JSON, BVH, glTF/VRMA animations) produce :class:`ClipData`; the
 :class:`~woz_app.motion.keyframes.Keyframes` motion plays it.  Rotations are rest-relative and

@@ -145,41 +145,80 @@ class CharacterMesh:
                     weights[self.deformer.target_ids[(mi, ti)]] = value
             self._base_weights = weights
         pos, nrm = self._deform(Pose.empty())
-        self._prims: list[tuple[pyrender.Primitive, slice, npt.NDArray[np.float32]]] = []
+        self._prims: list[tuple[pyrender.Primitive, npt.NDArray[np.intp], npt.NDArray[np.float32]]]
+        self._prims = []
         self._nodes: list[pyrender.Node] = []
-        for mi, mesh in enumerate(character.meshes):
-            prims: list[pyrender.Primitive] = []
+        prims = [self._merged_primitive(group, pos, nrm) for group in self._draw_groups()]
+        if prims:
+            pmesh = pyrender.Mesh(prims, name=character.name or "character")
+            self._nodes.append(pyrender.Node(name="character", mesh=pmesh, matrix=np.eye(4)))
+
+    def _draw_groups(self) -> list[list[tuple[int, int]]]:
+        """Group primitives that can be drawn as one: same material and vertex attributes.
+
+        pyrender binds the program, material and every light per primitive in Python (about
+        0.4 ms each here), so one draw call per material instead of one per primitive saves
+        several milliseconds a frame (the bundled character: 27 primitives, 13 groups).  The
+        deformed vertices are already in character space, so primitives of different meshes
+        merge freely.
+        """
+        groups: dict[tuple[int | None, bool, bool], list[tuple[int, int]]] = {}
+        for mi, mesh in enumerate(self.character.meshes):
             for pi, prim in enumerate(mesh.primitives):
                 if prim.indices.size == 0:
                     continue
-                sl = self.deformer.slices[(mi, pi)]
-                mat = character.materials[prim.material] if prim.material is not None else None
-                uvs = prim.uvs  # the set the material's texture uses
-                gl_uvs = None if uvs is None else np.column_stack([uvs[:, 0], 1.0 - uvs[:, 1]])
-                p = pyrender.Primitive(
-                    positions=pos[sl].copy(),
-                    normals=nrm[sl].copy(),
-                    texcoord_0=gl_uvs,
-                    color_0=prim.colors,
-                    indices=prim.indices,
-                    material=_material(mat, gl_uvs is not None),
-                    mode=4,
-                )
-                columns = [pos[sl], nrm[sl]]
-                if gl_uvs is not None:
-                    columns.append(gl_uvs)
-                if prim.colors is not None:
-                    columns.append(prim.colors)
-                host = np.ascontiguousarray(np.hstack(columns), dtype=np.float32)
-                self._prims.append((p, sl, host))
-                prims.append(p)
-            if prims:
-                pmesh = pyrender.Mesh(prims, name=mesh.name)
-                self._nodes.append(pyrender.Node(name=mesh.name, mesh=pmesh, matrix=np.eye(4)))
+                key = (prim.material, prim.uvs is not None, prim.colors is not None)
+                groups.setdefault(key, []).append((mi, pi))
+        return list(groups.values())
+
+    def _merged_primitive(
+        self,
+        group: list[tuple[int, int]],
+        pos: npt.NDArray[np.float32],
+        nrm: npt.NDArray[np.float32],
+    ) -> pyrender.Primitive:
+        character = self.character
+        rows: list[npt.NDArray[np.intp]] = []
+        indices: list[npt.NDArray[np.uint32]] = []
+        uvs: list[npt.NDArray[np.float32]] = []
+        colors: list[npt.NDArray[np.float32]] = []
+        offset = 0
+        for mi, pi in group:
+            prim = character.meshes[mi].primitives[pi]
+            sl = self.deformer.slices[(mi, pi)]
+            rows.append(np.arange(sl.start, sl.stop, dtype=np.intp))
+            indices.append(prim.indices.reshape(-1).astype(np.uint32) + np.uint32(offset))
+            if prim.uvs is not None:  # glTF's top-left UV origin → GL's bottom-left
+                uvs.append(np.column_stack([prim.uvs[:, 0], 1.0 - prim.uvs[:, 1]]))
+            if prim.colors is not None:
+                colors.append(np.asarray(prim.colors, dtype=np.float32))
+            offset += sl.stop - sl.start
+        first = character.meshes[group[0][0]].primitives[group[0][1]]
+        mat = character.materials[first.material] if first.material is not None else None
+        row_index = np.concatenate(rows)
+        gl_uvs = np.concatenate(uvs).astype(np.float32) if uvs else None
+        gl_colors = np.concatenate(colors) if colors else None
+        primitive = pyrender.Primitive(
+            positions=pos[row_index],
+            normals=nrm[row_index],
+            texcoord_0=gl_uvs,
+            color_0=gl_colors,
+            indices=np.concatenate(indices).reshape(-1, 3),
+            material=_material(mat, gl_uvs is not None),
+            mode=4,
+        )
+        columns = [pos[row_index], nrm[row_index]]
+        if gl_uvs is not None:
+            columns.append(gl_uvs)
+        if gl_colors is not None:
+            columns.append(gl_colors)
+        host = np.ascontiguousarray(np.hstack(columns), dtype=np.float32)
+        self._prims.append((primitive, row_index, host))
+        return primitive
 
     @property
     def nodes(self) -> Sequence[pyrender.Node]:
-        """One node per mesh, identity matrices (vertices are already in character space)."""
+        """One node holding every draw group, identity matrix (vertices are in character space)."""
         return self._nodes
 
     @property
@@ -247,9 +286,9 @@ class CharacterMesh:
         pos, nrm = self._deform(pose)
         t1 = time.perf_counter()
         uploaded = False
-        for prim, sl, host in self._prims:
-            host[:, 0:3] = pos[sl]
-            host[:, 3:6] = nrm[sl]
+        for prim, rows, host in self._prims:
+            host[:, 0:3] = pos[rows]
+            host[:, 3:6] = nrm[rows]
             buffers = getattr(prim, "_buffers", None)
             if buffers:
                 if not uploaded:

@@ -8,9 +8,9 @@ import numpy as np
 import numpy.typing as npt
 
 from woz_app.character.builder import bands, body, face, head
-from woz_app.character.builder.eyes import eye_parts, vertex_normals
+from woz_app.character.builder.eyes import eye_parts, tuck_lids, vertex_normals
 from woz_app.character.builder.materials import MATERIALS
-from woz_app.character.builder.mesher import RadialWarp, TriMesh, mesh_sdf
+from woz_app.character.builder.mesher import RadialWarp, TriMesh, gradient, mesh_sdf
 from woz_app.character.builder.meshops import boundary_vertices, mirror_x, snap_border
 from woz_app.character.builder.rig import BONES, REST
 from woz_app.character.builder.weights import BONE_INDEX, finalise, labelled_weights
@@ -134,7 +134,7 @@ def _field_morphs(
 def _head_pieces() -> list[Piece]:
     part = head.head_part()
     coarse = 0.009
-    warp = RadialWarp((0.0, 1.548, 0.07), 0.042, 0.04, 0.0029, coarse)
+    warp = RadialWarp((0.0, 1.566, 0.06), 0.05, 0.035, 0.0033, coarse, (1.45, 1.3, 1.0))
     lo, hi = np.array([-0.11, 1.345, -0.155]), np.array([0.11, 1.72, 0.118])
     # the grid must cover the whole box once mapped: sample the box surface densely
     g = np.linspace(0.0, 1.0, 12)
@@ -145,17 +145,43 @@ def _head_pieces() -> list[Piece]:
     m = mesh_sdf(part.field, axes[0], axes[1], axes[2], warp=warp)
     # the lips are their own primitive with a crisp border snapped onto the vermilion line
     labels = (head.lip_region(m.positions[m.faces].mean(axis=1)) > 0.0).astype(np.int64)
-    snap_border(m, part.field, boundary_vertices(m.faces, labels, 0, 1), head.lip_region)
+    border = boundary_vertices(m.faces, labels, 0, 1)
+    snap_border(m, part.field, border, head.lip_region, max_step=0.0006, iterations=4)
     n_faces = m.faces.shape[0]
     face.cut_mouth(m)
     labels = labels[face.kept_faces(n_faces, m)]
+    _orbit_normals(m)
     p = m.positions
     jaw = face.jaw_mask(p)
     joints, weights = finalise(_head_weights(p, jaw))
     morphs = _field_morphs(p, m.faces, jaw, face.MORPHS)
-    lips = np.broadcast_to(np.asarray(MATERIALS["lips"].color), (p.shape[0], 4)).copy()
-    colors = {0: head_colors(p), 1: lips}
+    colors = {0: head_colors(p), 1: lip_colors(p)}
     return [Piece("head", "face", m, labels, ("head", "head"), joints, weights, morphs, colors)]
+
+
+def _orbit_normals(m: TriMesh) -> None:
+    """Shade the skin round the eye sockets as if the orbits were closed (in place).
+
+    The lids are laid just under the closed-orbit surface (:func:`tuck_lids`); giving the
+    socket's rim the same normals makes the line where the lids dive under the skin vanish.
+    """
+    closed = head.lid_skin_field()
+    near = np.zeros(m.positions.shape[0], dtype=bool)
+    for eye in ("leftEye", "rightEye"):
+        near |= np.linalg.norm(m.positions - REST[eye], axis=1) < 0.03
+    g = gradient(closed, m.positions[near], 1e-4)
+    m.normals[near] = g / np.maximum(np.linalg.norm(g, axis=1), 1e-12)[:, None]
+
+
+def lip_colors(p: FloatArray) -> FloatArray:
+    """Return the lips' vertex colours: darker into the mouth line and at the corners."""
+    lips = np.asarray(MATERIALS["lips"].color)
+    inner = _ss(0.0, 0.0045, np.abs(p[:, 1] - head.MOUTH_Y))
+    corner = _ss(0.6 * head.MOUTH_HALF_WIDTH, head.MOUTH_HALF_WIDTH, np.abs(p[:, 0]))
+    shade = (0.78 + 0.22 * inner) * (1.0 - 0.12 * corner)
+    col = lips[None, :] * shade[:, None]
+    col[:, 3] = 1.0
+    return np.asarray(col)
 
 
 def head_colors(p: FloatArray) -> FloatArray:
@@ -163,7 +189,7 @@ def head_colors(p: FloatArray) -> FloatArray:
     skin = np.asarray(MATERIALS["skin"].color)
     lips = np.asarray(MATERIALS["lips"].color)
     hair = np.asarray(MATERIALS["hair"].color)
-    hair_w = _ss(-0.0012, 0.0035, head.hair_region(p))[:, None]
+    hair_w = _ss(-0.0015, 0.0035, head.hair_region(p))[:, None]
     d = (np.abs(p) - np.array([0.036, 1.54, 0.055])) / np.array([0.014, 0.012, 0.02])
     blush = np.exp(-np.sum(d**2, axis=1))[:, None]
     base = skin * (1.0 - 0.12 * blush) + lips * 0.12 * blush
@@ -175,8 +201,10 @@ def head_colors(p: FloatArray) -> FloatArray:
 def _eye_pieces() -> list[Piece]:
     out: list[Piece] = []
     _, skin = head.head_field()
+    lid_skin = head.lid_skin_field()
     for side, eye in ((1.0, "leftEye"), (-1.0, "rightEye")):
         parts = eye_parts(REST[eye], side)
+        tuck_lids(parts, lid_skin)
         for mat, band in parts.bands:
             n = band.positions.shape[0]
             j, w = finalise(_dense(n, {eye: np.ones(n)}))
@@ -222,10 +250,11 @@ def _eye_pieces() -> list[Piece]:
                 "face",
                 lids,
                 np.zeros(lids.faces.shape[0], dtype=np.int64),
-                ("skin",),
+                ("head",),
                 j,
                 w,
                 morphs,
+                {0: head_colors(p)},
             )
         )
         brow = face.brow_mesh(skin, side)

@@ -15,10 +15,11 @@ import numpy as np
 import numpy.typing as npt
 
 from woz_app.character.builder.head import EYE_RADIUS
-from woz_app.character.builder.mesher import TriMesh
+from woz_app.character.builder.mesher import TriMesh, gradient
+from woz_app.character.builder.sdf import SDF
 from woz_app.motion.pose import FloatArray
 
-__all__ = ["LID_GAP", "EyeParts", "eye_parts", "vertex_normals"]
+__all__ = ["LID_GAP", "EyeParts", "eye_parts", "tuck_lids", "vertex_normals"]
 
 LID_GAP = 0.00035
 """The smallest distance (m) between a lid and the eyeball surface."""
@@ -82,9 +83,56 @@ class EyeParts:
     """Per lid vertex: True on the upper lid."""
     lid_s: FloatArray
     """Per lid vertex: 0 at the margin .. 1 at the outer edge."""
+    centre: FloatArray
+    """The eye centre (m)."""
     lid_close: FloatArray
     """Per lid vertex: rotation about the eye's X axis (radians, + = downwards) that closes
     the eye fully (upper lid; small lift for the lower lid)."""
+    lid_tuck: FloatArray
+    """Per lid vertex: 0 on the lid's own sphere .. 1 laid under the skin (:func:`tuck_lids`)."""
+
+
+def _tuck(s: FloatArray, h: FloatArray, upper: bool) -> FloatArray:
+    """How far (0..1) a lid vertex is laid onto the skin.
+
+    ``s`` is 0 at the margin .. 1 at the outer edge, ``h`` the horizontal angle (rad, +
+    lateral); beyond the eye corners the sheet is laid onto the skin from the margin on.
+    """
+    t = np.clip((s - 0.08) / 0.45, 0.0, 1.0) if upper else np.clip((s - 0.03) / 0.3, 0.0, 1.0)
+    lat, med = np.radians(58.0), np.radians(50.0)
+    u = np.clip(np.where(h >= 0, (h - lat) / np.radians(16.0), (-h - med) / np.radians(16.0)), 0, 1)
+    return np.asarray(np.maximum(t * t * (3.0 - 2.0 * t), u * u * (3.0 - 2.0 * u)))
+
+
+def tuck_lids(parts: EyeParts, skin: SDF, depth: float = 0.0007) -> None:
+    """Lay the lid sheet's outer rows onto the skin (in place).
+
+    Row by row from the margin, the lid blends from its sphere about the eye onto the skin
+    surface, ending ``depth`` metres under it; the normals blend the same way towards the
+    skin's, so the lid meets the face with a soft crease and no visible border.
+    """
+    m = parts.lids
+    p = m.positions
+    w = parts.lid_tuck
+    q = p.copy()
+    for _ in range(10):
+        g = gradient(skin, q, 1e-4)
+        d = skin(q) + depth
+        q = q - (d / np.maximum(np.einsum("ij,ij->i", g, g), 1e-12))[:, None] * g
+    g = gradient(skin, q, 1e-4)
+    ns = g / np.maximum(np.linalg.norm(g, axis=1), 1e-12)[:, None]
+    moved = p + (q - p) * w[:, None]
+    # never closer to the eye than the lid's own sphere
+    c = parts.centre
+    r0 = np.linalg.norm(p - c, axis=1)
+    r1 = np.linalg.norm(moved - c, axis=1)
+    floor = r0 * (1.0 - w) + (EYE_RADIUS + 2.0 * LID_GAP) * w
+    moved = c + (moved - c) * (np.maximum(r1, floor) / r1)[:, None]
+    m.positions = np.asarray(moved)
+    n_own = vertex_normals(m.positions, m.faces)
+    wn = np.clip(3.0 * w, 0.0, 1.0)[:, None]
+    n = n_own * (1.0 - wn) + ns * wn
+    m.normals = np.asarray(n / np.maximum(np.linalg.norm(n, axis=1), 1e-12)[:, None])
 
 
 def _margin(h: FloatArray, upper: bool) -> FloatArray:
@@ -95,7 +143,7 @@ def _margin(h: FloatArray, upper: bool) -> FloatArray:
     if upper:
         peak = np.radians(23.0) + np.radians(2.5) * np.tanh(-h * 2.0)
         return np.asarray(np.radians(1.0) + peak * (1.0 - t**2) ** 0.9)
-    return np.asarray(np.radians(0.5) - np.radians(18.0) * (1.0 - t**2) ** 0.8)
+    return np.asarray(np.radians(1.6) - np.radians(19.0) * (1.0 - t**2) ** 0.8)
 
 
 def eye_parts(centre: FloatArray, side: float) -> EyeParts:
@@ -107,16 +155,16 @@ def eye_parts(centre: FloatArray, side: float) -> EyeParts:
         ("irisRing", _band(c, _RING, _IRIS, 2)),
         ("sclera", _band(c, _IRIS, np.radians(104.0), 8)),
     ]
-    cols = 30
-    rows = 9
-    h_lat, h_med = np.radians(86.0), np.radians(78.0)
+    cols = 34
+    rows = 10
+    h_lat, h_med = np.radians(124.0), np.radians(104.0)
     h = np.linspace(-h_med, h_lat, cols)
-    pos_all, up_all, s_all, close_all = [], [], [], []
+    pos_all, up_all, s_all, close_all, tuck_all = [], [], [], [], []
     faces_all = []
     base = 0
     for upper in (True, False):
         e_m = _margin(h, upper)
-        e_far = np.radians(64.0) if upper else np.radians(-56.0)
+        e_far = np.radians(88.0) if upper else np.radians(-86.0)
         s = np.linspace(0.0, 1.0, rows)
         ss, hh = np.meshgrid(s, h, indexing="ij")
         em = np.broadcast_to(e_m, ss.shape)
@@ -135,17 +183,19 @@ def eye_parts(centre: FloatArray, side: float) -> EyeParts:
         pos_all.append(pts.reshape(-1, 3))
         up_all.append(np.full(pts.shape[0] * pts.shape[1], upper))
         s_all.append(ss.ravel())
+        tuck_all.append(_tuck(ss, hh, upper).ravel())
         # closing rotation per column: bring the upper margin down to the lower margin
         e_low = _margin(h, False)
         if upper:
             ang_u = np.arctan2(np.sin(e_m), np.cos(hx[0]) * np.cos(e_m))
             ang_l = np.arctan2(np.sin(e_low), np.cos(hx[0]) * np.cos(e_low))
             full = (ang_u - ang_l) - np.radians(0.5)
-            fall = 1.0 - 0.75 * ss**1.5
+            # the outer rows end under the skin (see :func:`tuck_lids`) and stay put
+            fall = 1.0 - _tuck(ss, hh, upper)
             close_all.append((full[None, :] * fall).ravel())
         else:
             close_all.append(
-                (-np.radians(3.0) * (1.0 - ss) ** 2).ravel()
+                (-np.radians(3.0) * (1.0 - _tuck(ss, hh, upper))).ravel()
                 * np.broadcast_to(np.ones(cols), ss.shape).ravel()
             )
         f = _grid_faces(rows, cols, wrap=False) + base
@@ -160,5 +210,11 @@ def eye_parts(centre: FloatArray, side: float) -> EyeParts:
     faces[bad] = faces[bad][:, ::-1]
     lids = TriMesh(pos, vertex_normals(pos, faces), faces)
     return EyeParts(
-        bands, lids, np.concatenate(up_all), np.concatenate(s_all), np.concatenate(close_all)
+        bands,
+        lids,
+        np.concatenate(up_all),
+        np.concatenate(s_all),
+        c,
+        np.concatenate(close_all),
+        np.concatenate(tuck_all),
     )

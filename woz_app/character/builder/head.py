@@ -1,9 +1,9 @@
 """The head of the bundled character as a signed distance field: skull, face, ears, neck, hair.
 
-Landmarks (metres, world space; eyes at y = 1.578, chin at 1.455, crown of the hair at 1.70)
-follow adult female proportions.  Eye pits are hollowed for separate eyeballs and lids
-(:mod:`woz_app.character.builder.eyes`); the mouth slit is cut after meshing
-(:mod:`woz_app.character.builder.face`).
+Landmarks (metres, world space; eyes at y = 1.578, mouth at 1.509, chin at about 1.458,
+crown of the hair at about 1.70) follow adult female proportions.  Eye pits are hollowed for
+separate eyeballs and lids (:mod:`woz_app.character.builder.eyes`); the mouth slit is cut
+after meshing (:mod:`woz_app.character.builder.face`).
 """
 
 from __future__ import annotations
@@ -19,10 +19,18 @@ from woz_app.character.builder.mesher import graded_axis
 from woz_app.character.builder.rig import REST
 from woz_app.motion.pose import FloatArray
 
-__all__ = ["EYE_RADIUS", "MOUTH_HALF_WIDTH", "MOUTH_Y", "hair_thickness", "head_part", "lip_region"]
+__all__ = [
+    "EYE_RADIUS",
+    "MOUTH_HALF_WIDTH",
+    "MOUTH_Y",
+    "hair_thickness",
+    "head_part",
+    "lid_skin_field",
+    "lip_region",
+]
 
 EYE_RADIUS: Final = 0.0118
-MOUTH_Y: Final = 1.5055
+MOUTH_Y: Final = 1.509
 MOUTH_HALF_WIDTH: Final = 0.0235
 
 
@@ -68,45 +76,55 @@ def _ear() -> S.SDF:
     return S.transformed(ear, c, frame)
 
 
-def _face_left() -> S.SDF:
-    """Return the skin field for x ≥ 0 (mirrored to the right)."""
+def _face_left(pit: bool = True, ears: bool = True) -> S.SDF:
+    """Return the skin field for x ≥ 0 (mirrored to the right).
+
+    ``pit=False`` leaves the orbit closed over the eyeball: the smooth surface the lids are
+    laid onto (:func:`lid_skin_field`).
+    """
     e = REST["leftEye"]
-    shapes = [
+    # broad masses first (skull, forehead, cheeks, jaw), joined with generous blends so the
+    # outline stays smooth; small features (brow, orbit, nose, lips) are added after
+    masses = [
         SKULL,
-        S.ellipsoid((0.0, 1.616, 0.008), (0.063, 0.059, 0.066)),  # forehead
-        S.ellipsoid((0.0, 1.556, 0.01), (0.055, 0.048, 0.062)),  # midface
-        S.ellipsoid((0.0, 1.513, 0.007), (0.044, 0.039, 0.06)),  # lower face
-        S.ellipsoid((0.0, 1.48, 0.05), (0.019, 0.016, 0.024)),  # chin
-        S.round_cone((0.047, 1.515, -0.014), (0.014, 1.476, 0.046), 0.01, 0.011),  # jaw line
-        S.ellipsoid((0.044, 1.563, 0.04), (0.02, 0.013, 0.021)),  # cheekbone
-        S.ellipsoid((0.031, 1.543, 0.045), (0.018, 0.02, 0.02)),  # cheek
-        S.ellipsoid((0.0, 1.601, 0.052), (0.05, 0.012, 0.02)),  # brow ridge
-        S.ellipsoid((0.049, 1.577, 0.045), (0.011, 0.017, 0.014)),  # orbital rim
+        S.ellipsoid((0.0, 1.614, 0.01), (0.064, 0.06, 0.064)),  # forehead
+        S.ellipsoid((0.0, 1.552, 0.012), (0.058, 0.05, 0.06)),  # midface
+        S.ellipsoid((0.028, 1.541, 0.04), (0.031, 0.03, 0.03)),  # cheek pad
+        S.ellipsoid((0.034, 1.52, 0.03), (0.02, 0.026, 0.028)),  # buccal fill
+        S.ellipsoid((0.0, 1.511, 0.012), (0.051, 0.042, 0.056)),  # lower face
+        S.round_cone((0.045, 1.522, -0.01), (0.021, 1.478, 0.04), 0.013, 0.012),  # jaw
+        S.ellipsoid((0.0, 1.478, 0.049), (0.02, 0.018, 0.022)),  # chin
     ]
-    face = S.smooth_union(0.013, *shapes)
+    face = S.smooth_union(0.02, *masses)
+    face = S.smooth_union(0.012, face, S.ellipsoid((0.042, 1.566, 0.038), (0.021, 0.012, 0.02)))
+    face = S.smooth_union(0.012, face, S.ellipsoid((0.0, 1.601, 0.05), (0.05, 0.013, 0.021)))
     # fill the orbit around the eyeball so that the lids sit in the face, then hollow the
     # socket the eyeball and lids live in
     face = S.smooth_union(0.008, face, S.ellipsoid(e, (0.0142, 0.0149, 0.012)))
-    pit = S.sphere(e, EYE_RADIUS + 0.0017)
-    face = S.smooth_subtract(0.009, face, pit)
+    if pit:
+        face = S.smooth_subtract(0.01, face, S.sphere(e, EYE_RADIUS + 0.0027))
+    # nose: a narrow bridge widening to a soft tip, alae either side and a short columella
     nose = S.smooth_union(
-        0.008,
-        S.round_cone((0.0, 1.59, 0.067), (0.0, 1.556, 0.0885), 0.0056, 0.0064),
-        S.sphere((0.0, 1.5525, 0.0875), 0.0081),
-        S.ellipsoid((0.0088, 1.5455, 0.0772), (0.0044, 0.005, 0.0052)),
-        S.round_cone((0.0, 1.543, 0.0855), (0.0, 1.536, 0.0795), 0.0033, 0.0038),
+        0.006,
+        S.round_cone((0.0, 1.594, 0.064), (0.0, 1.552, 0.0835), 0.0052, 0.0066),
+        S.ellipsoid((0.0, 1.5445, 0.0848), (0.0078, 0.0072, 0.0068)),
+        S.ellipsoid((0.0098, 1.5395, 0.0735), (0.0052, 0.0056, 0.0058)),
+        S.ellipsoid((0.0, 1.5385, 0.0815), (0.0032, 0.0034, 0.0042)),
     )
-    nose = S.transformed(nose, (0.0, -0.0035, -0.001), np.eye(3))
-    face = S.smooth_union(0.009, face, nose)
-    nostril = S.ellipsoid((0.0055, 1.534, 0.0802), (0.0019, 0.0011, 0.0028))
+    face = S.smooth_union(0.008, face, nose)
+    nostril = S.ellipsoid((0.0054, 1.5345, 0.0782), (0.0021, 0.0017, 0.0029))
     face = S.smooth_subtract(0.0012, face, nostril)
-    upper = S.ellipsoid((0.0, 1.5115, 0.0665), (0.0212, 0.006, 0.0088))
-    lower = S.ellipsoid((0.0, 1.5, 0.0645), (0.019, 0.0063, 0.0086))
-    face = S.smooth_union(0.007, face, upper)
-    face = S.smooth_union(0.007, face, lower)
-    chin_groove = S.ellipsoid((0.0, 1.4905, 0.0728), (0.013, 0.0025, 0.003))
+    # modest lips with a philtrum dip above the upper lip
+    upper = S.ellipsoid((0.0, MOUTH_Y + 0.004, 0.0655), (0.0195, 0.0048, 0.0072))
+    lower = S.ellipsoid((0.0, MOUTH_Y - 0.005, 0.0638), (0.0175, 0.0052, 0.0072))
+    face = S.smooth_union(0.006, face, upper)
+    face = S.smooth_union(0.006, face, lower)
+    philtrum = S.ellipsoid((0.0, MOUTH_Y + 0.0155, 0.0725), (0.0028, 0.0065, 0.0012))
+    face = S.smooth_subtract(0.003, face, philtrum)
+    chin_groove = S.ellipsoid((0.0, MOUTH_Y - 0.0145, 0.0705), (0.012, 0.0022, 0.0026))
     face = S.smooth_subtract(0.004, face, chin_groove)
-    face = S.smooth_union(0.004, face, _ear())
+    if ears:
+        face = S.smooth_union(0.004, face, _ear())
     neck = squashed(
         S.round_cone((0.0, 1.33, -0.03), (0.0, 1.52, -0.022), 0.056, 0.05),
         np.array([0.0, 1.43, -0.026]),
@@ -115,53 +133,56 @@ def _face_left() -> S.SDF:
     return S.smooth_union(0.012, face, neck)
 
 
+def lid_skin_field() -> S.SDF:
+    """Return the skin field with the orbits closed (the surface the eyelids follow)."""
+    return mirrored(_face_left(pit=False))
+
+
+_HAIR_BASE: Final = mirrored(_face_left(ears=False))
+
+
+_HAIR_CENTRE: Final = np.array([0.0, 1.575, -0.012])
+_PARTING_X: Final = 0.021
+
+
 def hair_thickness(p: FloatArray) -> FloatArray:
-    """Return the hair thickness (m) over the skull at points ``p``.
+    """Return the thickness (m) of the hair, a chin-length bob with a side parting.
 
-    About 14-24 mm on the crown, tapering to 0 along the hairline and above the ears; 0 on
-    the face.
+    The face window is an ellipse-like region in azimuth/elevation about the head centre:
+    the hairline (≈ 31° above it at the centre, sweeping down at the temples, a little higher
+    on the parting side) and the temples behind which the bob falls to just above the jaw
+    line, covering the ears.  The thickness ramps up over ~9° (≈ 14 mm) from the hairline so
+    the hair grows out of the skin without a step; 17-27 mm elsewhere, fuller on the crown
+    and at the ends, with a shallow groove along the parting.
     """
-    x, y, z = np.abs(p[:, 0]), p[:, 1], p[:, 2]
-    # the face window: hairline at the forehead (y ≈ 1.632) sweeping back to the temples
-    front = np.maximum(
-        (y - 1.627 + 0.02 * (x / 0.06) ** 2 - 0.004 * np.tanh(p[:, 0] / 0.02)) / 0.03,
-        (0.03 - z) / 0.03,
+    q = p - _HAIR_CENTRE
+    x, y = p[:, 0], p[:, 1]
+    az = np.abs(np.arctan2(q[:, 0], q[:, 2]))
+    el = np.arctan2(q[:, 1], np.hypot(q[:, 0], q[:, 2]))
+    top = np.radians(31.0) - np.radians(13.0) * (az / np.radians(62.0)) ** 2
+    top = top + np.radians(2.5) * np.tanh(x / 0.02)
+    front = (el - top) / np.radians(9.0)
+    temple = (az - np.radians(62.0)) / np.radians(10.0)
+    mask = _smoothstep(0.0, 1.0, np.maximum(front, temple))
+    ends = _smoothstep(1.497, 1.515, y + 0.25 * np.maximum(p[:, 2] + 0.02, 0.0))
+    full = (
+        0.017
+        + 0.005 * _smoothstep(1.6, 1.69, y)
+        + 0.005 * _smoothstep(1.6, 1.53, y)
+        + 0.002 * _smoothstep(0.0, -0.03, x - _PARTING_X)  # the swept side is fuller
     )
-    ear = (
-        np.sqrt(((x - 0.07) / 0.05) ** 2 + ((y - 1.555) / 0.034) ** 2 + ((z + 0.008) / 0.03) ** 2)
-        - 1.0
+    groove = (
+        0.004
+        * np.exp(-(((x - _PARTING_X) / 0.008) ** 2))
+        * _smoothstep(1.63, 1.675, y)
+        * _smoothstep(-0.07, -0.01, p[:, 2])
     )
-    side = (z - 0.012) / -0.02  # hair only behind the temples at ear height
-    low = np.minimum((y - 1.5) / 0.03, np.maximum((y - 1.575) / 0.01, (-0.035 - z) / 0.015))
-    temple = np.maximum(side, (y - 1.60) / 0.012)
-    mask = np.minimum.reduce(
-        [
-            np.clip(front, 0.0, 1.0),
-            np.clip(ear * 3.0, 0.0, 1.0),
-            np.clip(temple, 0.0, 1.0),
-            np.clip(low, 0.0, 1.0),
-        ]
-    )
-    crown = 0.014 + 0.01 * _smoothstep(1.58, 1.67, y) - 0.005 * _smoothstep(1.57, 1.5, y)
-    return np.asarray(mask * mask * (3.0 - 2.0 * mask) * crown)
-
-
-def bob_thickness(p: FloatArray) -> FloatArray:
-    """Return the thickness (m) of a chin-length bob over the skull behind the temples.
-
-    It grows smoothly from nothing in front of the ears to about 2 cm at the back and sides
-    (covering the ears) and ends just above the jaw line, so it leaves no crease on the skin.
-    """
-    y, z = p[:, 1], p[:, 2]
-    grow = _smoothstep(0.035, -0.02, z)
-    bottom = _smoothstep(1.5, 1.52, y + 0.25 * np.maximum(z + 0.02, 0.0))
-    return np.asarray(0.019 * grow * bottom)
+    return np.asarray(np.maximum(mask * ends * full - groove, 0.0))
 
 
 def hair_field(p: FloatArray) -> FloatArray:
-    """Return the hair volume: the skull grown by the hair and bob thickness."""
-    t = np.maximum(hair_thickness(p), bob_thickness(p))
-    return np.asarray(SKULL(p) - t)
+    """Return the hair volume: the head (without ears) grown by the hair thickness."""
+    return np.asarray(_HAIR_BASE(p) - hair_thickness(p))
 
 
 def head_field() -> tuple[S.SDF, S.SDF]:
@@ -172,14 +193,19 @@ def head_field() -> tuple[S.SDF, S.SDF]:
         # the neck ends (closed) inside the sweater
         return np.asarray(np.maximum(face(p), 1.36 - p[:, 1]))
 
-    return S.smooth_union(0.006, skin, hair_field), skin
+    skin_skull = S.smooth_union(0.006, skin, SKULL)
+
+    def whole(p: FloatArray) -> FloatArray:
+        # the hair grows out of the same surface, so a hard union leaves no crease; the skull
+        # blended under the skin fills the brow and the inner eye corners a little
+        return np.asarray(np.minimum(skin_skull(p), np.maximum(hair_field(p), 1.36 - p[:, 1])))
+
+    return whole, skin
 
 
 def hair_region(p: FloatArray) -> FloatArray:
     """Return > 0 on the hair, < 0 on the skin (zero along the hairline)."""
-    _, skin = head_field()
-    del skin
-    return np.asarray(np.maximum(hair_thickness(p), bob_thickness(p)) - 0.0012)
+    return np.asarray(hair_thickness(p) - 0.0012)
 
 
 def lip_region(p: FloatArray) -> FloatArray:
@@ -187,9 +213,9 @@ def lip_region(p: FloatArray) -> FloatArray:
     x, y, z = np.abs(p[:, 0]), p[:, 1], p[:, 2]
     xn = x / MOUTH_HALF_WIDTH
     span = np.clip(1.0 - xn**2, 0.0, 1.0)
-    top = MOUTH_Y + 0.0105 * span**0.55 + 0.0012 * np.exp(-(((x - 0.0055) / 0.0035) ** 2))
-    top = top - 0.0013 * np.exp(-((x / 0.0025) ** 2))
-    bot = MOUTH_Y - 0.0115 * span**0.7
+    top = MOUTH_Y + 0.0066 * span**0.35 + 0.001 * np.exp(-(((x - 0.0055) / 0.0035) ** 2))
+    top = top - 0.0011 * np.exp(-((x / 0.0025) ** 2))
+    bot = MOUTH_Y - 0.0086 * span**0.5
     inside = np.minimum.reduce([top - y, y - bot, 0.4 * (MOUTH_HALF_WIDTH - x)])
     return np.asarray(np.where(z > 0.055, inside, -0.01))
 

@@ -29,7 +29,8 @@ class RadialWarp:
 
     Grid units are metres at the coarse spacing: a grid of spacing ``coarse`` in grid space
     becomes cells of about ``fine`` within ``radius`` of ``centre`` and ``coarse`` beyond
-    ``radius + blend``.
+    ``radius + blend``.  ``axes`` stretch the fine region into an ellipsoid (distances are
+    measured as ``|d / axes|``); the map stays radial, so it is still invertible.
     """
 
     def __init__(
@@ -39,8 +40,10 @@ class RadialWarp:
         blend: float,
         fine: float,
         coarse: float,
+        axes: tuple[float, float, float] = (1.0, 1.0, 1.0),
     ) -> None:
         self.centre = np.asarray(centre, dtype=np.float64)
+        self.axes = np.asarray(axes, dtype=np.float64)
         rp = np.linspace(0.0, 1.0, 4001)
         t = np.clip((rp - radius) / blend, 0.0, 1.0)
         cell = fine + (coarse - fine) * t * t * (3.0 - 2.0 * t)
@@ -51,7 +54,7 @@ class RadialWarp:
     def __call__(self, u: FloatArray) -> FloatArray:
         """Map grid points ``u`` (n, 3) to world points."""
         d = u - self.centre
-        r = np.linalg.norm(d, axis=1)
+        r = np.linalg.norm(d / self.axes, axis=1)
         rp = np.interp(r, self._ru, self._rp)
         scale = np.where(r > 1e-12, rp / np.maximum(r, 1e-12), self._rp[1] / self._ru[1])
         return np.asarray(self.centre + d * scale[:, None])
@@ -59,7 +62,7 @@ class RadialWarp:
     def inverse(self, p: FloatArray) -> FloatArray:
         """Map world points back to grid space."""
         d = p - self.centre
-        r = np.linalg.norm(d, axis=1)
+        r = np.linalg.norm(d / self.axes, axis=1)
         ru = np.interp(r, self._rp, self._ru)
         scale = np.where(r > 1e-12, ru / np.maximum(r, 1e-12), 1.0)
         return np.asarray(self.centre + d * scale[:, None])
