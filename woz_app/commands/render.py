@@ -4,8 +4,10 @@
 [--size 640x480] [--framing conversation|full]`` (DESIGN §4).  The camera frames the
 character's head and torso by default (:mod:`woz_app.render.framing`); ``--framing full``
 shows the whole body.  Without ``--character`` the bundled character is drawn (the
-stand-in figure until one is bundled).  ``--clip``/``--time`` pose the character from one of
-its clips once the character loader supports it.
+stand-in figure when none is bundled).  ``--clip``/``--time`` pose the character from one of
+its clips; without ``--clip`` a character that has a behaviour file is drawn as its behaviour
+poses it at ``--time`` (so the bundled character stands at idle, not in its T-pose rest), and
+one without a behaviour in its rest pose.
 """
 
 from __future__ import annotations
@@ -14,6 +16,10 @@ import argparse
 import re
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from woz_app.motion import Pose
 
 __all__ = ["add_arguments", "parse_size", "run"]
 
@@ -40,7 +46,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--clip", default=None, help="clip to pose the character from")
     parser.add_argument(
-        "--time", type=float, default=0.0, help="time in the clip, seconds (default 0)"
+        "--time",
+        type=float,
+        default=0.0,
+        help="time in the clip (or in the behaviour without --clip), seconds (default 0)",
     )
     parser.add_argument(
         "--supersample", type=int, default=1, help="render N× larger and downsample (default 1)"
@@ -62,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         ensure_gl_platform()
         from woz_app.render.framing import DESK_YAW_DEG, drawable_heights, framing_camera
-        from woz_app.render.loading import load_drawable, pose_for
+        from woz_app.render.loading import load_drawable
         from woz_app.render.offscreen import OffscreenRenderer, save_png
         from woz_app.render.scene import CharacterScene
 
@@ -75,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
             aspect=width / height,
         )
         scene = CharacterScene(drawable, camera)
-        scene.update(pose_for(drawable, args.clip, args.time))
+        scene.update(_pose(drawable, args.character, args.clip, args.time))
         with OffscreenRenderer(
             width, height, supersample=args.supersample, shadows=not args.no_shadows
         ) as renderer:
@@ -86,3 +95,26 @@ def run(args: argparse.Namespace) -> int:
         return 1
     print(f"wrote {args.out} ({width}x{height})")
     return 0
+
+
+def _pose(drawable: object, path: Path | None, clip: str | None, time_s: float) -> Pose:
+    """Return the pose to draw: the clip's, else the character's behaviour's, else rest."""
+    from woz_app.control.character_motion import behaviour_path, load_character_motion
+    from woz_app.render.loading import pose_for
+
+    character = getattr(drawable, "character", None)
+    if clip is not None or character is None:
+        return pose_for(drawable, clip, time_s)  # type: ignore[arg-type]
+    folder = path if path is not None and path.is_dir() else None
+    if folder is None and path is None:
+        from woz_app.render.character_mesh import bundled_character_path
+
+        folder = bundled_character_path()
+    behaviour = behaviour_path(character, folder)
+    if behaviour is None:
+        return pose_for(drawable, None, time_s)  # type: ignore[arg-type]
+
+    def report(message: str) -> None:
+        print(f"woz-app render: {message}", file=sys.stderr)
+
+    return load_character_motion(behaviour, character, report).sample(time_s)
