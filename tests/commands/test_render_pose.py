@@ -7,8 +7,8 @@ import pytest
 
 pytest.importorskip("pyrender")
 
-from woz_app.commands.render import _pose  # noqa: E402
-from woz_app.render.character_mesh import CharacterMesh, bundled_character_path  # noqa: E402
+from woz_app.commands.render import _pose
+from woz_app.render.character_mesh import CharacterMesh, bundled_character_path
 
 
 @pytest.fixture(scope="module")
