@@ -549,10 +549,10 @@ CASES: list[tuple[str, int | None, str | None, str | None, tuple[str, ...]]] = [
         ("two children named 'a'",),
     ),
     (
-        H + '  <Sequence name="main" blend="uniform(0, 1)"><Zero/></Sequence>' + E,
+        H + '  <Loop name="main" count="uniform(1, 3)"><Zero/></Loop>' + E,
         2,
-        "Sequence",
-        "blend",
+        "Loop",
+        "count",
         ("cannot be random",),
     ),
     (

@@ -163,6 +163,9 @@ class Behaviour:
             self.base_dir,
             self._loaders,
             self._cache,
+            np.random.default_rng(
+                np.random.SeedSequence([self.seed, zlib.crc32(name.encode()), k, 1])
+            ),
         )
         built = builder.build(node)
         built.seed(np.random.SeedSequence([self.seed, zlib.crc32(name.encode()), k]))

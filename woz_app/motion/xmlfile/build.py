@@ -27,7 +27,7 @@ from woz_app.motion.pose import ChannelLayout
 from woz_app.motion.signals import Input, Signal, SignalValue
 from woz_app.motion.xmlfile.document import USE_TAG, Document
 from woz_app.motion.xmlfile.schema import Node, SpecError
-from woz_app.motion.xmlfile.values import Binding, RandomValue
+from woz_app.motion.xmlfile.values import NONNEG, Binding, RandomValue
 
 __all__ = ["Builder", "RootTime", "TimedInput"]
 
@@ -89,6 +89,9 @@ class Builder:
     cache
         Per-behaviour cache of expensive, immutable analysis results by node id (PCA models,
         motion-graph transitions), shared by every instance.
+    rng
+        Draws the random values of attributes fixed at construction (``Attr.once``), in tree
+        order; seeded by the behaviour so builds are reproducible.  Default: seed 0.
     """
 
     def __init__(
@@ -101,6 +104,7 @@ class Builder:
         base_dir: Path | None,
         loaders: ClipLoaders,
         cache: dict[int, Any],
+        rng: np.random.Generator | None = None,
     ) -> None:
         self.doc = doc
         self.layout = layout
@@ -111,6 +115,7 @@ class Builder:
         self.loaders = loaders
         self.uses_inputs = False
         self.cache = cache
+        self.rng = rng if rng is not None else np.random.default_rng(0)
 
     # ------------------------------------------------------------------ nodes
     def build(self, node: Node) -> Any:
@@ -168,6 +173,23 @@ class Builder:
                 return uniform(value.a, value.b)
             return normal(value.a, value.b)
         return float(value)
+
+    def fixed(self, node: Node, attr: str) -> float:
+        """Return a numeric attribute fixed for this instance: random values drawn once now.
+
+        Draws of a ``number >= 0`` attribute are clamped at 0 (``normal`` can go below).
+        """
+        value = node.get(attr)
+        if not isinstance(value, RandomValue):
+            return float(value)
+        if value.kind == "uniform":
+            drawn = float(self.rng.uniform(value.a, value.b))
+        else:
+            drawn = float(self.rng.normal(value.a, value.b))
+        spec = node.spec.attr_map.get(attr)
+        if spec is not None and spec.kind is NONNEG:
+            drawn = max(0.0, drawn)
+        return drawn
 
     def signal_like(self, node: Node, attr: str) -> float | Random | Signal:
         """Return a parameter that may be a number, a distribution, ``$name`` or a signal."""

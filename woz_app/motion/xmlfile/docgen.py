@@ -53,6 +53,8 @@ def _extras(attr: Attr) -> str:
     out = []
     if attr.random:
         out.append("random")
+    elif attr.once:
+        out.append("random (drawn once)")
     if attr.signal:
         out.append("signal")
     return ", ".join(out)

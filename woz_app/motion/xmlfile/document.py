@@ -206,7 +206,7 @@ class _Validator:
                     return binding
             random = parse_random(text)
             if random is not None:
-                if attr.random:
+                if attr.random or attr.once:
                     return random
                 raise ValueSyntaxError(
                     f"'{text}': this attribute cannot be random (only those marked random in "
@@ -217,7 +217,7 @@ class _Validator:
             return attr.kind.parse(text)
         except ValueSyntaxError as exc:
             extra = []
-            if attr.random:
+            if attr.random or attr.once:
                 extra.append("uniform(a, b) or normal(mu, sigma)")
             if attr.signal:
                 extra.append("$name")

@@ -53,7 +53,11 @@ class Attr:
     required
         Whether the attribute must be present.
     random
-        Whether ``uniform(a, b)`` / ``normal(mu, sigma)`` are accepted.
+        Whether ``uniform(a, b)`` / ``normal(mu, sigma)`` are accepted and re-drawn whenever
+        the motion restarts.
+    once
+        Whether random values are accepted but drawn only once, when the instance is built
+        (parameters the class fixes at construction, such as cross-fade lengths).
     signal
         Whether ``$name`` and a lowercase ``<name>`` child element (a signal) are accepted.
     units
@@ -68,6 +72,7 @@ class Attr:
     default: Any = None
     required: bool = False
     random: bool = False
+    once: bool = False
     signal: bool = False
     units: str = ""
     channels: Literal["joints", "morphs"] | None = None

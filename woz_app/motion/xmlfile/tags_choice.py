@@ -63,13 +63,15 @@ SEQUENCE = TagSpec(
     "Its children one after another.  With `blend` > 0 each junction cross-fades over `blend` "
     "seconds (smoothstep) and the next child starts that much early: duration "
     "Σd − (n−1)·blend.",
-    attrs=(Attr("blend", NONNEG, "cross-fade at each junction", default=0.0, units="s"),),
+    attrs=(
+        Attr("blend", NONNEG, "cross-fade at each junction", default=0.0, units="s", once=True),
+    ),
     children=MOTIONS,
     example="""<Sequence name="blink_then_rest">
   <Use name="blink_clip"/>
   <Zero duration="uniform(2, 6)"/>
 </Sequence>""",
-    build=lambda b, n: Sequence(b.children(n), float(n.get("blend")), name=n.name),
+    build=lambda b, n: Sequence(b.children(n), b.fixed(n, "blend"), name=n.name),
 )
 
 LOOP = TagSpec(
@@ -81,7 +83,14 @@ LOOP = TagSpec(
     "`smooth` cross-fades each wrap.",
     attrs=(
         Attr("count", POSITIVE_INT, "number of cycles (default: forever)"),
-        Attr("smooth", NONNEG, "cross-fade at each wrap (0: hard wrap)", default=0.0, units="s"),
+        Attr(
+            "smooth",
+            NONNEG,
+            "cross-fade at each wrap (0: hard wrap)",
+            default=0.0,
+            units="s",
+            once=True,
+        ),
         Attr("accumulate_root", BOOL, "each cycle starts where the last ended", default=False),
     ),
     children=Children(1, 1, doc="one motion"),
@@ -89,7 +98,7 @@ LOOP = TagSpec(
     build=lambda b, n: Loop(
         b.children(n)[0],
         n.get("count"),
-        float(n.get("smooth")),
+        b.fixed(n, "smooth"),
         accumulate_root=bool(n.get("accumulate_root")),
         name=n.name,
     ),
@@ -128,7 +137,7 @@ CHOICE = TagSpec(
     "Unbounded.",
     attrs=(
         Attr("default", NAME, "the idle child's name (default: the first child)"),
-        Attr("blend", NONNEG, "cross-fade on every switch", default=0.5, units="s"),
+        Attr("blend", NONNEG, "cross-fade on every switch", default=0.5, units="s", once=True),
         Attr("accumulate_root", BOOL, "new children start where the root is", default=False),
     ),
     children=Children(1, None, doc="one or more named motions"),
@@ -139,7 +148,7 @@ CHOICE = TagSpec(
     build=lambda b, n: Choice(
         b.children(n),
         n.get("default"),
-        float(n.get("blend")),
+        b.fixed(n, "blend"),
         accumulate_root=bool(n.get("accumulate_root")),
         name=n.name,
     ),
@@ -149,7 +158,7 @@ CHOICE = TagSpec(
 
 def _build_random_choice(b: Builder, n: Node) -> Motion:
     p = [float(x) for x in b.per_child(n, "p")]
-    return RandomChoice(b.children(n), p, float(n.get("blend")), name=n.name)
+    return RandomChoice(b.children(n), p, b.fixed(n, "blend"), name=n.name)
 
 
 RANDOM_CHOICE = TagSpec(
@@ -158,7 +167,7 @@ RANDOM_CHOICE = TagSpec(
     "choice",
     "Picks one child at each restart (each cycle of an enclosing Loop) with probability "
     "proportional to its per-child `p`; an event naming a child forces the next pick.",
-    attrs=(Attr("blend", NONNEG, "cross-fade into a new pick", default=0.0, units="s"),),
+    attrs=(Attr("blend", NONNEG, "cross-fade into a new pick", default=0.0, units="s", once=True),),
     children=MOTIONS,
     child_attrs=(Attr("p", NONNEG, "this child's relative probability", default=1.0),),
     example="""<Loop name="smiles">
@@ -235,7 +244,7 @@ def _build_fsm(b: Builder, n: Node) -> Motion:
         states,
         transitions,
         n.get("initial"),
-        float(n.get("blend")),
+        b.fixed(n, "blend"),
         accumulate_root=bool(n.get("accumulate_root")),
         name=n.name,
     )
@@ -250,7 +259,7 @@ FSM_SPEC = TagSpec(
     "transition from the current state cross-fades to the target state.  Unbounded.",
     attrs=(
         Attr("initial", NAME, "the starting state (default: the first)"),
-        Attr("blend", NONNEG, "cross-fade on each transition", default=0.5, units="s"),
+        Attr("blend", NONNEG, "cross-fade on each transition", default=0.5, units="s", once=True),
         Attr("accumulate_root", BOOL, "new states start where the root is", default=False),
     ),
     children=Children(
