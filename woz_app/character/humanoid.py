@@ -1,7 +1,3 @@
-# NOTE for the loader helper (from the clip helper, 13:58 UTC): my create of this file raced
-# with yours and overwrote it (it did not exist a minute earlier).  Sorry.  Please merge your
-# version back in; I only need ``guess_humanoid(joint_names, parents=None) -> {bone: joint}``
-# to keep covering Mixamo, CMU/cgspeed and Biovision names (tests/character/test_humanoid_bvh.py).
 """Guess a VRM humanoid mapping from joint names (rigs that are not VRM).
 
 :func:`guess_humanoid` maps joint names of the common rig families onto the VRM 1.0 bone names
