@@ -165,8 +165,10 @@ def load_desk_character(
 ) -> tuple[Character | None, Callable[[], Drawable]]:
     """Load the character at ``path`` once; return it and a drawable factory for the views.
 
-    Each view (GL context) gets its own drawable of the same loaded character.  A missing or
-    broken character is reported and the stand-in figure is drawn (``None`` is returned).
+    Each view (GL context) gets its own drawable of the same loaded character; they share one
+    deformer, so each frame's pose is deformed once however many views are open.  The mesh
+    built to validate the file is the first view's.  A missing or broken character is
+    reported and the stand-in figure is drawn (``None`` is returned).
     """
     from woz_app.render.figure import PrimitiveFigure
 
@@ -179,11 +181,16 @@ def load_desk_character(
         from woz_app.render.character_mesh import CharacterMesh
 
         character = load_character(path)
-        CharacterMesh(character)  # builds the meshes once: a broken file fails here, not per view
+        first = CharacterMesh(character)  # a broken file fails here, not per view
     except (WozError, OSError, ValueError) as exc:
         report(f"The character cannot be loaded ({exc}); showing the stand-in figure.")
         return None, PrimitiveFigure
-    return character, lambda: CharacterMesh(character)
+    unused = [first]
+
+    def make_drawable() -> Drawable:
+        return unused.pop() if unused else CharacterMesh(character, share_with=first)
+
+    return character, make_drawable
 
 
 def desk_clips(character: Character | None, report: Callable[[str], object]) -> dict[str, ClipData]:

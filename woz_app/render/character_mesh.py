@@ -109,6 +109,16 @@ def _material(material: Material | None, with_uvs: bool) -> pyrender.MetallicRou
     )
 
 
+class _LastDeformation:
+    """The last pose deformed by a shared :class:`Deformer` and its result (buffers it owns)."""
+
+    __slots__ = ("pose", "result")
+
+    def __init__(self) -> None:
+        self.pose: Pose | None = None
+        self.result: tuple[Any, Any] | None = None
+
+
 class CharacterMesh:
     """Draw and pose one :class:`~woz_app.character.model.Character` in one GL context.
 
@@ -119,6 +129,10 @@ class CharacterMesh:
     clip, time_s
         Optionally show one of the file's own animations at this time (seconds) as the base
         pose under every Pose (for ``woz-app render --clip`` of a model's own clip).
+    share_with
+        Another mesh of the same character (in another GL context, e.g. the participant
+        window): both then use one :class:`Deformer`, and a pose already deformed for one view
+        is not deformed again for the other (the views of a frame get the same Pose object).
 
     Attributes
     ----------
@@ -127,10 +141,22 @@ class CharacterMesh:
     """
 
     def __init__(
-        self, character: Character, *, clip: str | None = None, time_s: float = 0.0
+        self,
+        character: Character,
+        *,
+        clip: str | None = None,
+        time_s: float = 0.0,
+        share_with: CharacterMesh | None = None,
     ) -> None:
         self.character = character
-        self.deformer = Deformer(character)
+        self.deformer: Deformer
+        self._last: _LastDeformation
+        if share_with is not None and share_with.character is character:
+            self.deformer = share_with.deformer
+            self._last = share_with._last
+        else:
+            self.deformer = Deformer(character)
+            self._last = _LastDeformation()
         self.deform_ms = 0.0
         self.upload_ms = 0.0
         self._base_local = None
@@ -269,11 +295,18 @@ class CharacterMesh:
     def _deform(self, pose: Pose) -> tuple[Any, Any]:
         skel = self.character.skeleton
         if self._base_local is None:
-            globals_ = skel.pose_globals(pose)
-        else:
-            base = self._base_local
-            rot = skel.local_rotations(pose, base.rotations)
-            globals_ = skel.global_matrices(type(base)(base.translations, rot, base.scales))
+            last = self._last
+            if last.pose is not pose or last.result is None:
+                last.pose = pose
+                last.result = self.deformer.deform(
+                    skel.pose_globals(pose), self.deformer.target_weights(pose)
+                )
+            result: tuple[Any, Any] = last.result
+            return result
+        self._last.pose = None  # the shared buffers are about to hold another deformation
+        base = self._base_local
+        rot = skel.local_rotations(pose, base.rotations)
+        globals_ = skel.global_matrices(type(base)(base.translations, rot, base.scales))
         weights = self.deformer.target_weights(pose)
         if self._base_weights is not None:
             undefined = weights == self.deformer.default_weights
