@@ -14,6 +14,8 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
+from tests.paths import TESTDATA
+
 # CI runs the property tests with a fixed derandomised seed so a run is reproducible; locally
 # hypothesis explores new examples each run (and keeps failures in .hypothesis/).
 settings.register_profile("ci", derandomize=True, print_blob=True)
@@ -23,16 +25,34 @@ if os.environ.get("CI"):
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 os.environ.setdefault("QT_XCB_GL_INTEGRATION", "xcb_egl")
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-TESTDATA = REPO_ROOT / ".." / "shared" / "testdata"
+# The only reasons a test may skip: the environment truly cannot run it.  Under CI any other
+# skip (above all one for missing data) fails the test, so a green CI means every test ran.
+ACCEPTED_SKIP_REASONS = (
+    "root can write into read-only folders",
+    "needs SIGKILL",
+    "needs /dev/full",
+)
 
 
 @pytest.fixture
 def testdata() -> Path:
-    """The shared real test files (skips the test when they are absent)."""
+    """The real test files the suite carries in ``tests/data`` (see its SOURCES.md)."""
     if not TESTDATA.is_dir():
-        pytest.skip("shared test data not available")
+        pytest.fail(f"test data missing: {TESTDATA}")
     return TESTDATA
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Under CI, turn a skip whose reason is not in ACCEPTED_SKIP_REASONS into a failure."""
+    outcome = yield
+    report = outcome.get_result()
+    if not (os.environ.get("CI") and report.skipped and not hasattr(report, "wasxfail")):
+        return
+    reason = str(report.longrepr[2] if isinstance(report.longrepr, tuple) else report.longrepr)
+    if not any(accepted in reason for accepted in ACCEPTED_SKIP_REASONS):
+        report.outcome = "failed"
+        report.longrepr = f"skipped under CI for a reason CI does not accept: {reason}"
 
 
 @pytest.fixture(autouse=True)

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
+from tests.paths import TESTDATA
 from woz_app import cli
-
-TESTDATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata"
 
 
 @pytest.mark.slow
@@ -18,7 +16,7 @@ def test_bench_render_without_gl_prints_the_contract_keys(
 ) -> None:
     model = TESTDATA / "gltf" / "RiggedFigure.glb"
     if not model.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     args = ["bench", "render", "--json", "--no-gl", "--frames", "3", "--character", str(model)]
     assert cli.main(args) == 0
     data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])

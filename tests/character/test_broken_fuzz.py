@@ -13,11 +13,11 @@ from typing import Any
 
 import pytest
 
+from tests.paths import TESTDATA
 from woz_app.character.character_file import load_character
 from woz_app.character.errors import CharacterError
 from woz_app.character.summary import summarise
 
-TESTDATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata"
 JUNK: list[Any] = [None, -1, 10**9, "x", [], {}, 0.5, [1, 2], {"a": 1}, True]
 
 
@@ -43,7 +43,7 @@ def _set(obj: Any, path: tuple[Any, ...], value: Any) -> None:
 def test_mutated_json_gives_character_errors_only(tmp_path: Path, name: str) -> None:
     src = TESTDATA / "gltf" / name
     if not src.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     original = json.loads(src.read_text())
     paths = _paths(original)
     rng = random.Random(1234)

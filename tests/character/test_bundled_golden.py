@@ -27,7 +27,7 @@ SIZE = (128, 128)
 @pytest.fixture(scope="module")
 def gl():
     if not (ADA / "ada.glb").is_file():
-        pytest.skip("character not built")
+        pytest.fail("character not built")
     from woz_app.render import ensure_gl_platform
 
     ensure_gl_platform()
@@ -80,7 +80,7 @@ def test_golden(gl, name, weights, clip, t, view) -> None:
 def test_blink_and_aa_differ_from_neutral() -> None:
     paths = {n: GOLDEN / f"ada_{n}.png" for n in ("neutral", "blink", "aa", "happy")}
     if not all(p.is_file() for p in paths.values()):
-        pytest.skip("golden images not generated")
+        pytest.fail("golden images not generated")
     img = {n: np.asarray(Image.open(p).convert("RGB"), dtype=np.int16) for n, p in paths.items()}
     for n in ("blink", "aa", "happy"):
         assert np.abs(img[n] - img["neutral"]).max(axis=2).astype(bool).mean() > 0.005, n

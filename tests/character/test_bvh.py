@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from tests.paths import TESTDATA
 from woz_app.character.bvh import load_bvh, parse_bvh
 from woz_app.motion.errors import ClipError
 
-BVH_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata" / "bvh"
+BVH_DIR = TESTDATA / "bvh"
 
 # file, joints (ROOT+JOINT), frames, frame time text, root channels, joint rotation order
 FILES = [
@@ -28,7 +29,7 @@ FILES = [
 def _file(name: str) -> Path:
     path = BVH_DIR / name
     if not path.exists():
-        pytest.skip(f"test data {path} not present")
+        pytest.fail(f"test data {path} not present")
     return path
 
 

@@ -11,12 +11,11 @@ from typing import Any
 import numpy as np
 import pytest
 
+from tests.paths import TESTDATA
 from woz_app import cli
 from woz_app.character.character_file import load_character
 from woz_app.character.container import GltfDocument
 from woz_app.character.errors import CharacterError, CharacterFileError
-
-TESTDATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata"
 
 
 def _triangle(tmp: Path, **extra: Any) -> Path:
@@ -129,7 +128,7 @@ def test_glb_truncated_and_not_gltf(tmp_path: Path) -> None:
 def test_sparse_accessor_matches_the_sample() -> None:
     path = TESTDATA / "gltf" / "SimpleSparseAccessor.gltf"
     if not path.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     doc = GltfDocument(path)
     acc = doc.json["accessors"]
     sparse_i = next(i for i, a in enumerate(acc) if "sparse" in a)
@@ -165,7 +164,7 @@ def test_character_toml_schema_and_errors(tmp_path: Path) -> None:
 def test_inspect_json_contract(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = TESTDATA / "gltf" / "RiggedSimple.glb"
     if not path.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     assert cli.main(["inspect", str(path), "--json", "--clip", "animation_0", "--time", "1"]) == 0
     data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert set(data) == {"joints", "humanoid", "morphs", "clips", "vertices", "bounds"}
@@ -178,7 +177,7 @@ def test_inspect_json_contract(tmp_path: Path, capsys: pytest.CaptureFixture[str
 def test_inspect_bvh_and_errors(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     bvh = TESTDATA / "bvh" / "test_freebvh.bvh"
     if not bvh.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     assert cli.main(["inspect", str(bvh), "--json"]) == 0
     data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert data["vertices"] == 0 and data["bounds"] is None
@@ -197,7 +196,7 @@ def test_inspect_character_dir_with_listed_clips(
     model = TESTDATA / "vrm" / "vrm0" / "custom_normal.vrm"
     bvh = TESTDATA / "bvh" / "test_freebvh.bvh"
     if not (model.is_file() and bvh.is_file()):
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     (tmp_path / "character.toml").write_text(f'model = "{model}"\n[clips]\nmix = "{bvh}"\n')
     assert cli.main(["inspect", str(tmp_path), "--json"]) == 0
     rest = json.loads(capsys.readouterr().out.strip().splitlines()[-1])

@@ -9,19 +9,16 @@ rotation convention end to end.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from tests.paths import TESTDATA
 from woz_app.character.character_file import load_character
 from woz_app.character.deform import Deformer
 from woz_app.character.gltf_clips import animation_clip
 from woz_app.character.summary import deformed_vertices
 from woz_app.motion.keyframes import Keyframes
-
-TESTDATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata"
 
 CASES = [
     ("gltf/RiggedFigure.glb", "animation_0", 0.5),
@@ -36,7 +33,7 @@ CASES = [
 def test_pose_path_reproduces_the_file_animation(rel: str, clip: str, t: float) -> None:
     path = TESTDATA / rel
     if not path.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     char = load_character(path)
     expected = deformed_vertices(char, clip, t)
     pose = Keyframes(animation_clip(char, clip, joints="all")).sample(t)

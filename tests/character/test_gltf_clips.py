@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from tests.paths import TESTDATA
 from woz_app.character.clip_files import clip_loaders, load_clip, split_src
 from woz_app.character.gltf import load_model
 from woz_app.character.gltf_clips import animation_clip, character_clips, sample_channel_at
@@ -27,7 +28,6 @@ from woz_app.motion.clip import Interpolation, Track
 from woz_app.motion.errors import ClipError
 from woz_app.motion.pose import Pose
 
-TESTDATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata"
 FILES = [
     "gltf/RiggedSimple.glb",
     "gltf/RiggedFigure.glb",
@@ -42,7 +42,7 @@ FILES = [
 def _path(rel: str) -> Path:
     path = TESTDATA / rel
     if not path.exists():
-        pytest.skip(f"test data {path} not present")
+        pytest.fail(f"test data {path} not present")
     return path
 
 

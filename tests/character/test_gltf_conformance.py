@@ -19,11 +19,10 @@ import pygltflib
 import pytest
 from scipy.spatial.transform import Rotation
 
+from tests.paths import TESTDATA
 from woz_app.character.character_file import load_character
 from woz_app.character.errors import CharacterError
 from woz_app.character.summary import summarise
-
-TESTDATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata"
 
 
 def _model_files() -> list[Path]:
@@ -323,7 +322,7 @@ CLIP_CASES = [
 def test_clip_bounds_match_reference(rel: str, clip: str, t: float) -> None:
     path = TESTDATA / rel
     if not path.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     verts = Ref(path).vertices(clip, t)
     summary = summarise(load_character(path), clip, t)
     np.testing.assert_allclose(summary["bounds"], [verts.min(0), verts.max(0)], atol=1e-4)
@@ -334,7 +333,7 @@ def test_clip_bounds_match_reference(rel: str, clip: str, t: float) -> None:
 def test_unknown_clip_is_a_clear_error() -> None:
     path = TESTDATA / "gltf" / "RiggedSimple.glb"
     if not path.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     with pytest.raises(CharacterError, match=r"no clip named 'nope'.*animation_0"):
         summarise(load_character(path), "nope", 0.0)
 

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
+from tests.paths import TESTDATA
 from woz_app.character.bvh import load_bvh
 from woz_app.character.humanoid import guess_humanoid, split_side
 from woz_app.motion.names import REQUIRED_HUMANOID_BONES
 
-BVH_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata" / "bvh"
+BVH_DIR = TESTDATA / "bvh"
 
 CMU = [
     "Hips", "LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RHipJoint",
@@ -129,7 +128,7 @@ def test_split_side(name: str, side: str, part: str) -> None:
 def test_real_bvh_files_map_every_required_bone(name: str) -> None:
     path = BVH_DIR / name
     if not path.exists():
-        pytest.skip(f"test data {path} not present")
+        pytest.fail(f"test data {path} not present")
     bvh = load_bvh(path)
     got = guess_humanoid(bvh.names, bvh.parents)
     assert REQUIRED_HUMANOID_BONES <= set(got)

@@ -6,12 +6,11 @@ BVH channel orders, matrix products), independently of the parser's and converte
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from tests.paths import TESTDATA
 from woz_app.character.bvh import BvhFile, load_bvh, parse_bvh
 from woz_app.character.bvh_clip import bvh_frame, bvh_skeleton, bvh_to_clip
 from woz_app.character.humanoid import guess_humanoid
@@ -19,14 +18,13 @@ from woz_app.motion.clip import ClipData
 from woz_app.motion.names import HUMANOID_PARENT
 from woz_app.motion.pose import Pose
 
-TESTDATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata"
 REAL = ["cmu_12_01_walk.bvh", "bvh_test2.bvh", "test_freebvh.bvh"]
 
 
 def _bvh(name: str) -> BvhFile:
     path = TESTDATA / "bvh" / name
     if not path.exists():
-        pytest.skip(f"test data {path} not present")
+        pytest.fail(f"test data {path} not present")
     return load_bvh(path)
 
 
@@ -410,7 +408,7 @@ def test_bvh_clip_on_the_vrm_test_skeleton_keeps_world_orientations() -> None:
 
     path = TESTDATA / "vrm" / "vrm1" / "basic_armature_vrm1.vrm"
     if not path.exists():
-        pytest.skip(f"test data {path} not present")
+        pytest.fail(f"test data {path} not present")
     from woz_app.character.fitting import fit_clip_to_bones
 
     skel = load_model(path).skeleton
@@ -468,7 +466,7 @@ def test_fitted_clip_reproduces_absolute_bone_directions_on_a_t_pose_vrm(name: s
 
     path = TESTDATA / "vrm" / "vrm1" / "basic_armature_vrm1.vrm"
     if not path.exists():
-        pytest.skip(f"test data {path} not present")
+        pytest.fail(f"test data {path} not present")
     skel = load_model(path).skeleton
     bvh = _bvh(name)
     humanoid = bvh_frame(bvh).humanoid
@@ -517,7 +515,7 @@ def test_fit_clip_scales_root_translation_by_leg_length() -> None:
 
     path = TESTDATA / "vrm" / "vrm1" / "basic_armature_vrm1.vrm"
     if not path.exists():
-        pytest.skip(f"test data {path} not present")
+        pytest.fail(f"test data {path} not present")
     skel = load_model(path).skeleton
     bvh = _bvh("cmu_12_01_walk.bvh")
     clip = bvh_to_clip(bvh)

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+from tests.paths import TESTDATA
 from woz_app.character.character_file import load_character
 from woz_app.character.deform import Deformer
 from woz_app.character.model import (
@@ -24,8 +23,6 @@ from woz_app.character.model import (
 )
 from woz_app.character.skeleton import Skeleton
 from woz_app.motion.pose import Pose
-
-TESTDATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata"
 
 
 def _quat(axis: str, deg: float) -> np.ndarray:
@@ -151,7 +148,7 @@ def test_morph_then_skin_matches_the_formula() -> None:
 def test_real_file_pose_rotates_arm_about_world_axis() -> None:
     path = TESTDATA / "vrm" / "vrm1" / "basic_armature_vrm1.vrm"
     if not path.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     char = load_character(path)
     skel = char.skeleton
     arm = skel.humanoid["leftUpperArm"]

@@ -10,19 +10,20 @@ from typing import Any
 import numpy as np
 import pytest
 
+from tests.paths import TESTDATA
 from woz_app.character.character_file import load_character
 from woz_app.character.deform import Deformer
 from woz_app.character.errors import CharacterError
 from woz_app.motion.names import EXPRESSION_PRESETS, HUMANOID_BONES, REQUIRED_HUMANOID_BONES
 from woz_app.motion.pose import Pose
 
-VRM = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata" / "vrm"
+VRM = TESTDATA / "vrm"
 
 
 def _file(rel: str) -> Path:
     path = VRM / rel
     if not path.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     return path
 
 

@@ -109,6 +109,6 @@ def test_behaviour_with_real_bvh_clip(
 def test_bundled_character_behaviour(capsys: pytest.CaptureFixture[str]) -> None:
     folder = Path(__file__).resolve().parents[2] / "characters" / "ada"
     if not (folder / "behaviour.xml").is_file():
-        pytest.skip("bundled character not built")
+        pytest.fail("bundled character not built")
     assert main(["check", str(folder)]) == 0
     assert f"OK {folder / 'behaviour.xml'}:" in capsys.readouterr().out

@@ -16,7 +16,7 @@ def test_a_character_behaviour_with_bvh_gltf_and_vrma_clips_checks(
     tmp_path: Path, testdata: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     if not (ADA / "character.toml").is_file():
-        pytest.skip("bundled character not built")
+        pytest.fail("bundled character not built")
     folder = tmp_path / "ada"
     shutil.copytree(ADA, folder)
     bvh = (testdata / "bvh" / "cmu_12_01_walk.bvh").resolve()
@@ -40,7 +40,7 @@ def test_a_missing_clip_file_in_a_character_behaviour_fails(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     if not (ADA / "character.toml").is_file():
-        pytest.skip("bundled character not built")
+        pytest.fail("bundled character not built")
     folder = tmp_path / "ada"
     shutil.copytree(ADA, folder)
     (folder / "behaviour.xml").write_text(

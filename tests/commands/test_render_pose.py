@@ -15,7 +15,7 @@ from woz_app.render.character_mesh import CharacterMesh, bundled_character_path
 def ada() -> CharacterMesh:
     path = bundled_character_path()
     if path is None:
-        pytest.skip("no bundled character")
+        pytest.fail("no bundled character")
     from woz_app.character.character_file import load_character
 
     return CharacterMesh(load_character(path))

@@ -15,12 +15,12 @@ import pytest
 from PIL import Image
 from scipy.spatial.transform import Rotation
 
+from tests.paths import TESTDATA
 from woz_app.motion import Pose
 from woz_app.render import ensure_gl_platform
 
 pytestmark = pytest.mark.gl
 
-TESTDATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata"
 GOLDEN = Path(__file__).resolve().parent / "golden"
 SIZE = (96, 72)
 
@@ -37,7 +37,7 @@ def gl():
 def _model(rel: str):
     path = TESTDATA / rel
     if not path.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     from woz_app.character.character_file import load_character
 
     return load_character(path)
@@ -118,7 +118,7 @@ def test_loader_hook_and_clip_errors(gl) -> None:
 
     path = TESTDATA / "gltf" / "RiggedSimple.glb"
     if not path.is_file():
-        pytest.skip("shared test data not available")
+        pytest.fail("test data missing from tests/data")
     drawable = load_drawable(path)
     assert isinstance(drawable, character_mesh.CharacterMesh)
     assert isinstance(drawable, scene.Drawable)

@@ -66,7 +66,7 @@ def test_unknown_framings_are_rejected():
 
 def test_ada_is_measured_from_her_skinned_mesh_and_bones():
     if not (ADA / "character.toml").is_file():
-        pytest.skip("bundled character not built")
+        pytest.fail("bundled character not built")
     from woz_app.character.character_file import load_character
 
     character = load_character(ADA)
@@ -112,7 +112,7 @@ def _head_width_px(rgb: np.ndarray) -> int:
 @pytest.mark.gl
 def test_render_frames_head_and_torso_by_default_and_the_whole_body_on_request(tmp_path):
     if not (ADA / "character.toml").is_file():
-        pytest.skip("bundled character not built")
+        pytest.fail("bundled character not built")
     conversation = _head_width_px(_render(tmp_path, "conversation"))
     full = _head_width_px(_render(tmp_path, "full"))
     # head to hips fill the frame: the head is drawn about twice as large as in the full view

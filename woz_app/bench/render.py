@@ -40,12 +40,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-gl", action="store_true", help="deformation only (no GL context)")
 
 
-def _testdata_default() -> Path | None:
-    root = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata" / "vrm"
-    candidate = root / "vrm0" / "custom_normal.vrm"
-    return candidate if candidate.is_file() else None
-
-
 def scaled_character(character: Any, vertices: int) -> Any:
     """Return a copy of ``character`` with about ``vertices`` vertices.
 
@@ -128,9 +122,9 @@ def measure(path: Path | None, frames: int, size: tuple[int, int], gl: bool) -> 
     from woz_app.character.character_file import load_character
     from woz_app.render.character_mesh import bundled_character_path
 
-    path = path or bundled_character_path() or _testdata_default()
+    path = path or bundled_character_path()
     if path is None:
-        raise FileNotFoundError("no character given, none bundled and no test data found")
+        raise FileNotFoundError("no character given and the bundled character is missing")
     character = load_character(path)
     out: dict[str, Any] = {
         "character": str(path),
@@ -164,11 +158,6 @@ def measure(path: Path | None, frames: int, size: tuple[int, int], gl: bool) -> 
         out["upload_ms_p99"] = None
         out["frame_ms_p50"] = None
     _scaled(out, "deform", character, frames)
-    rigged = Path(__file__).resolve().parents[2] / ".." / "shared" / "testdata" / "gltf"
-    if not character.skins and (rigged / "RiggedFigure.glb").is_file():
-        # the character is rigid: also measure a skinned one (4 influences, 19 joints)
-        skinned = load_character(rigged / "RiggedFigure.glb")
-        _scaled(out, "deform_skinned", skinned, frames)
     return out
 
 
