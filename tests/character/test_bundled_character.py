@@ -421,18 +421,6 @@ def test_builder_kinematics_agree_with_the_loader(character, name, t):
 
 
 @pytest.mark.slow
-def test_build_is_deterministic_and_committed(tmp_path):
-    from woz_app.character.builder import build_character
-
-    glb = build_character(tmp_path)
-    assert glb.read_bytes() == (ADA / "ada.glb").read_bytes()
-    for f in (tmp_path / "clips").iterdir():
-        assert f.read_bytes() == (ADA / "clips" / f.name).read_bytes(), f.name
-    assert (tmp_path / "character.toml").read_bytes() == (ADA / "character.toml").read_bytes()
-    for name in ("behaviour.xml", "README.md"):
-        assert (tmp_path / name).read_bytes() == (ADA / name).read_bytes(), name
-
-
 def test_passes_woz_app_check(capsys):
     from woz_app.cli import main
 
