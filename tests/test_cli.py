@@ -49,3 +49,25 @@ def test_console_script_runs():
         [sys.executable, "-m", "woz_app.cli", "--help"], capture_output=True, text=True, timeout=60
     )
     assert proc.returncode == 0 and "render" in proc.stdout
+
+
+def test_a_malformed_woz_app_limits_is_one_line_and_status_1(monkeypatch, capsys):
+    monkeypatch.setenv("WOZ_APP_LIMITS", "max_xml_depht=3")
+    assert main(["check", "characters/ada"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "woz-app check: WOZ_APP_LIMITS: unknown limit 'max_xml_depht' (did you mean "
+        "'max_xml_depth'?)"
+    ]
+
+
+def test_woz_app_limits_apply_to_every_command(monkeypatch, capsys, tmp_path):
+    nested = tmp_path / "deep.xml"
+    nested.write_text(
+        '<Behaviour version="1">' + "<Sequence>" * 5 + "</Sequence>" * 5 + "</Behaviour>"
+    )
+    assert main(["check", str(nested)]) == 1  # no main, but it parses
+    capsys.readouterr()
+    monkeypatch.setenv("WOZ_APP_LIMITS", "max_xml_depth=3")
+    assert main(["check", str(nested)]) == 1
+    assert "max_xml_depth=3" in capsys.readouterr().err

@@ -167,8 +167,10 @@ def load_desk_character(
 
     Each view (GL context) gets its own drawable of the same loaded character; they share one
     deformer, so each frame's pose is deformed once however many views are open.  The mesh
-    built to validate the file is the first view's.  A missing or broken character is
-    reported and the stand-in figure is drawn (``None`` is returned).
+    built to validate the file is the first view's, and the rest pose is measured once (as the
+    views' framing will), so a file that loads but cannot be drawn fails here too.  A missing
+    or broken character is reported (one message naming the file and the problem) and the
+    stand-in figure is drawn (``None`` is returned).
     """
     from woz_app.render.figure import PrimitiveFigure
 
@@ -179,10 +181,12 @@ def load_desk_character(
             raise FileNotFoundError(f"{path} does not exist")
         from woz_app.character.character_file import load_character
         from woz_app.render.character_mesh import CharacterMesh
+        from woz_app.render.framing import heights_of
 
         character = load_character(path)
         first = CharacterMesh(character)  # a broken file fails here, not per view
-    except (WozError, OSError, ValueError) as exc:
+        heights_of(character)
+    except (WozError, OSError, ValueError) as exc:  # ValueError: numpy's LinAlgError included
         report(f"The character cannot be loaded ({exc}); showing the stand-in figure.")
         return None, PrimitiveFigure
     unused = [first]
@@ -316,6 +320,8 @@ def build_desk(
     controller = DeskController(config, session_clock or SessionClock(), wall_clock)
     for text in messages:
         controller.report(Level.ERROR, text, "character")
+    for warning in character.warnings if character is not None else ():
+        controller.report(Level.WARNING, f"The character has a problem: {warning}", "character")
     if animation_clock is None:
         animation_clock = SessionClock()
         animation_clock.start()

@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
 from woz_app import __version__
+from woz_app.errors import InputLimitError
+from woz_app.limits import Limits, use_limits
 
 __all__ = ["main"]
 
@@ -22,6 +25,8 @@ COMMANDS: dict[str, str] = {
     "inspect": "print a character's joints, morphs, clips and bounds as JSON",
     "check": "validate a behaviour, character or utterance library",
     "bench": "measure the engine, the renderer or audio/visual sync",
+    "utterances": "build an utterance library: viseme tracks, and audio from text with --tts",
+    "lipsync": "make a viseme track from speech audio",
 }
 
 
@@ -50,7 +55,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(args_list)
     module = importlib.import_module(f"woz_app.commands.{args.command}")
-    status: int = module.run(args)
+    try:
+        limits = Limits.from_environ(os.environ)
+    except InputLimitError as exc:
+        print(f"woz-app {args.command}: {exc}", file=sys.stderr)
+        return 1
+    with use_limits(limits):  # every command and the desk read their inputs under these
+        status: int = module.run(args)
     return status
 
 

@@ -75,9 +75,13 @@ class Limits:
     """An audio file of an utterance library."""
     max_event_line_kb: float = 1024.0
     """One line of a session's ``events.jsonl``, or one event (an OSC packet, a marker)."""
+    max_log_mb: float = 2048.0
+    """A session's ``events.jsonl`` (or its fallback file) read back whole."""
 
     max_json_depth: int = 64
     """Nesting depth of a JSON document (glTF, clip JSON, an event line)."""
+    max_json_containers: int = 5_000_000
+    """Objects and arrays (tables) in one glTF JSON, clip JSON or character.toml document."""
     max_toml_depth: int = 32
     """Nesting depth of a TOML document."""
     max_xml_depth: int = 64
@@ -86,6 +90,10 @@ class Limits:
     """Elements in one behaviour file."""
     max_motion_nodes: int = 100_000
     """Motion nodes a behaviour builds, counted after every ``<Use>`` is expanded."""
+    max_analysis_frames: int = 5_000
+    """Frames a behaviour's MotionGraph or PCA samples its clips into (all clips, at its rate)."""
+    max_utterances: int = 10_000
+    """Utterances of one utterance library (``utterances.toml``)."""
 
     max_nodes: int = 100_000
     """Nodes, meshes, accessors or other array entries of one glTF file."""
@@ -93,6 +101,8 @@ class Limits:
     """Vertices of one character (all primitives together)."""
     max_array_mb: float = 1024.0
     """The decoded size of one array read from a file (an accessor, a clip's samples)."""
+    max_model_arrays_mb: float = 2048.0
+    """All a model file makes the loader hold: every accessor read, every external file."""
     max_image_pixels: int = 67_108_864
     """Pixels of one texture image (8192 × 8192)."""
 
@@ -100,8 +110,12 @@ class Limits:
     """Frames of one BVH motion."""
     bvh_max_channels: int = 4096
     """Channels of one BVH skeleton."""
+    bvh_max_joints: int = 1024
+    """Joints of one BVH skeleton (End Sites not counted)."""
     max_clip_keys: int = 10_000_000
     """Keys of one clip, all channels together."""
+    max_track_cues: int = 1_000_000
+    """Words, phones or viseme cues of one lip-sync track (a viseme track or a Rhubarb file)."""
     max_duration_s: float = 86_400.0
     """Any time or duration in an input file, in seconds (a day)."""
     max_coordinate: float = 1e6

@@ -9,8 +9,10 @@ functions, which apply the policy of :mod:`woz_app.limits`:
   a folder), checks the size before reading, and never reads more than the limit;
 * :func:`decode_text` decodes UTF-8 (a BOM of UTF-8, UTF-16 or UTF-32 is honoured) and names the
   offset of a bad byte without quoting the file's content;
-* :func:`parse_json` rejects ``NaN``/``Infinity`` and nesting deeper than ``max_json_depth``
-  without recursion errors; :func:`check_depth` measures nesting without recursing.
+* :func:`parse_json` rejects ``NaN``/``Infinity``, more objects and arrays than
+  ``max_json_containers`` (counted before parsing: :func:`check_containers`) and nesting deeper
+  than ``max_json_depth``, without recursion errors; :func:`check_depth` measures nesting
+  without recursing.
 
 Errors are :class:`~woz_app.errors.InputFileError`, :class:`~woz_app.errors.OutsideFolderError`
 and :class:`~woz_app.errors.InputLimitError`; each message is one line starting with the file.
@@ -39,6 +41,7 @@ from woz_app.errors import InputFileError, InputLimitError, OutsideFolderError
 from woz_app.limits import Limits, current_limits
 
 __all__ = [
+    "check_containers",
     "check_depth",
     "confine",
     "decode_text",
@@ -208,12 +211,35 @@ def parse_json(
     lim = _limits(limits)
     if isinstance(text, bytes):
         text = decode_text(text, path, what=what)
+    check_containers(text, path, what=what, limits=lim)
     try:
         value = json.loads(text, parse_constant=_reject_constant)
     except RecursionError:
         raise _too_deep(path, what, "max_json_depth", lim) from None
     check_depth(value, lim.max_json_depth, path, what=what, limit="max_json_depth")
     return value
+
+
+def check_containers(
+    text: str | bytes, path: Path | str, *, what: str = "document", limits: Limits | None = None
+) -> None:
+    """Refuse a JSON/TOML text with more ``{``/``[`` than ``max_json_containers``, unparsed.
+
+    Each is at most one object or array once parsed (a few bytes of text can become kilobytes
+    of Python objects), so counting them first bounds the memory of parsing; brackets inside
+    strings only make the count an over-estimate.
+    """
+    lim = _limits(limits)
+    if isinstance(text, bytes):
+        count = text.count(b"{") + text.count(b"[")
+    else:
+        count = text.count("{") + text.count("[")
+    if count > lim.max_json_containers:
+        raise InputLimitError(
+            f"{path}: the {what} has up to {count} objects and arrays, more than the limit "
+            f"max_json_containers={lim.max_json_containers}; "
+            + Limits.how_to_raise("max_json_containers")
+        )
 
 
 def check_depth(

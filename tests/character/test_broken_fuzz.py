@@ -1,4 +1,7 @@
-"""Broken input never escapes as a traceback: only ``CharacterError`` (with a message).
+"""Broken input never escapes as a traceback: only a ``WozError`` (with a message).
+
+``CharacterError`` for what is wrong, ``InputLimitError`` for what is too large (a count of
+10**9 keys, say).
 
 Each case takes a real glTF file, replaces one value somewhere in its JSON with junk (wrong type,
 out-of-range index, huge number, null) and loads it, then inspects it.
@@ -15,8 +18,8 @@ import pytest
 
 from tests.paths import TESTDATA
 from woz_app.character.character_file import load_character
-from woz_app.character.errors import CharacterError
 from woz_app.character.summary import summarise
+from woz_app.errors import WozError
 
 JUNK: list[Any] = [None, -1, 10**9, "x", [], {}, 0.5, [1, 2], {"a": 1}, True]
 
@@ -55,7 +58,7 @@ def test_mutated_json_gives_character_errors_only(tmp_path: Path, name: str) -> 
         target.write_text(json.dumps(doc))
         try:
             summarise(load_character(target))
-        except CharacterError as exc:
+        except WozError as exc:
             assert str(exc)
             failures += 1
     assert failures > 10  # the mutations do break things

@@ -39,17 +39,26 @@ def test_body_parts_are_closed(pieces, name):
     assert _boundary(pieces[name]).size == 0
 
 
-def test_the_head_is_closed_except_for_the_mouth(pieces):
+def test_the_head_and_its_mouth_cavity_are_closed(pieces):
+    """The cavity continues the skin through the lips' slit: no border anywhere."""
     head = pieces["head"]
-    b = _boundary(head)
-    assert b.size > 0  # the mouth slit
-    mid = head.geometry.positions[b].mean(axis=1)
-    in_mouth = (
-        (np.abs(mid[:, 0]) < MOUTH_HALF_WIDTH)
-        & (np.abs(mid[:, 1] - MOUTH_Y) < 0.004)
-        & (mid[:, 2] > 0.05)
-    )
-    assert in_mouth.all()
+    assert _boundary(head).size == 0
+    # the slit is there, closed from inside: the cavity (material slot 2) joins the inner lips
+    # (slot 1), all of it behind the lips
+    p = head.geometry.positions
+    faces = head.geometry.faces
+    cavity, lips = faces[head.face_material == 2], faces[head.face_material == 1]
+    assert cavity.size and p[cavity][:, :, 2].max() < p[lips][:, :, 2].max() - 0.004
+    assert np.intersect1d(cavity, lips).size > 20
+
+
+def test_the_teeth_and_tongue_are_inside_the_cavity(pieces):
+    """Every vertex of the teeth and the tongue is behind the lips and inside the mouth."""
+    for name in ("teeth_upper", "teeth_lower", "tongue"):
+        p = pieces[name].geometry.positions
+        assert p[:, 2].max() < 0.068, name
+        assert np.abs(p[:, 0]).max() < MOUTH_HALF_WIDTH + 0.005, name
+        assert np.abs(p[:, 1] - MOUTH_Y).max() < 0.045, name
 
 
 @pytest.mark.parametrize("name", ["head", "sweater", "left_hand", "trousers"])

@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from woz_app.character.builder.clips import BASE, CLIPS
 from woz_app.character.builder.files import VISEME_MAP
-from woz_app.character.builder.head import EYE_RADIUS, MOUTH_Y
+from woz_app.character.builder.head import EYE_RADIUS, MOUTH_HALF_WIDTH, MOUTH_Y
 from woz_app.character.builder.kinematics import forward
 from woz_app.character.builder.rig import REST
 from woz_app.motion import Pose
@@ -44,7 +44,10 @@ REQUIRED_MORPHS = {
     "lipBite",
     "browsUp",
     "browsConcern",
+    "tongueOut",
+    "tongueUp",
 }
+MAX_VERTICES = 36_000
 
 pytestmark = pytest.mark.skipif(not (ADA / "ada.glb").is_file(), reason="character not built")
 
@@ -107,7 +110,7 @@ def test_folder_has_model_settings_behaviour_and_clips():
 
 def test_glb_is_small_and_a_vrm1():
     data = (ADA / "ada.glb").read_bytes()
-    assert len(data) < 3_000_000
+    assert len(data) < 4_000_000
     length = int.from_bytes(data[12:16], "little")
     doc = json.loads(data[20 : 20 + length])
     vrm = doc["extensions"]["VRMC_vrm"]
@@ -127,7 +130,7 @@ def test_loads_as_vrm_with_every_bone_and_morph(character):
 
 def test_vertex_count_and_proportions(character, deformer):
     n = sum(mesh.n_vertices for mesh in character.meshes)
-    assert 15_000 <= n <= 32_000
+    assert 15_000 <= n <= MAX_VERTICES
     p = _rest(deformer)
     lo, hi = p.min(axis=0), p.max(axis=0)
     assert abs(lo[1]) < 0.005  # feet on the floor
@@ -245,7 +248,10 @@ def test_aa_opens_the_jaw(deformer):
     assert chin.size and lower_lip.size and upper_lip.size
     assert (rest[chin, 1] - p[chin, 1]).mean() > 0.008
     assert (rest[lower_lip, 1] - p[lower_lip, 1]).mean() > 0.008
-    assert np.abs(rest[upper_lip] - p[upper_lip]).max() < 0.0015
+    # the upper lip stays, only lifting a little in the middle to show the upper teeth
+    assert np.abs(rest[upper_lip] - p[upper_lip])[:, [0, 2]].max() < 0.0015
+    assert 0.0 <= (p[upper_lip, 1] - rest[upper_lip, 1]).min()
+    assert (p[upper_lip, 1] - rest[upper_lip, 1]).max() < 0.003
 
 
 def test_jaw_bone_also_opens_the_mouth(deformer):
@@ -286,6 +292,285 @@ def test_morphs_move_the_right_way(deformer, morph, point, direction):
     rows = _near(rest, point, 0.006)
     assert rows.size
     assert float(((p[rows] - rest[rows]) @ np.asarray(direction)).mean()) > 0.0005
+
+
+# ---------------------------------------------------------------- inside the mouth
+#
+# The parts are told apart by what they are, not by where the builder put them: the teeth by
+# material (the upper set is the higher one), the tongue as the part ``tongueOut`` moves, the
+# cavity as the "mouth" part that shares its border with the lips, the gums as the rest.
+
+
+class Mouth:
+    """Rows of the deformer's buffer and triangles of each part of the face."""
+
+    def __init__(self, character, deformer):
+        rest = _rest(deformer)
+        out = np.array(deformer.deform_pose(_pose(weights={"tongueOut": 1.0}))[0])
+        self.rows: dict[str, np.ndarray] = {}
+        self.tris: dict[str, np.ndarray] = {}
+        face = next(mi for mi, m in enumerate(character.meshes) if m.target_names)
+        heads, teeth, soft = [], [], []
+        for pi, prim in enumerate(character.meshes[face].primitives):
+            sl = deformer.slices[(face, pi)]
+            rows = np.arange(sl.start, sl.stop)
+            tri = prim.indices.reshape(-1, 3).astype(np.int64) + sl.start
+            kind = character.materials[prim.material].name
+            {"head": heads, "teeth": teeth, "mouth": soft}.get(kind, []).append((rows, tri))
+        teeth.sort(key=lambda rt: float(rest[rt[0], 1].mean()))
+        (
+            (self.rows["lower_teeth"], self.tris["lower_teeth"]),
+            (
+                self.rows["upper_teeth"],
+                self.tris["upper_teeth"],
+            ),
+        ) = teeth
+        moved = [float(np.abs(out[r] - rest[r]).max()) for r, _ in soft]
+        self.rows["tongue"], self.tris["tongue"] = soft.pop(int(np.argmax(moved)))
+        lips = next(rt for rt in heads if np.abs(rest[rt[0], 1] - MOUTH_Y).max() < 0.015)
+        lip_points = {tuple(v) for v in rest[lips[0]].round(7).tolist()}
+        shares = [len({tuple(v) for v in rest[r].round(7).tolist()} & lip_points) for r, _ in soft]
+        self.rows["cavity"], self.tris["cavity"] = soft.pop(int(np.argmax(shares)))
+        soft.sort(key=lambda rt: float(rest[rt[0], 1].mean()))
+        (
+            (self.rows["lower_gum"], self.tris["lower_gum"]),
+            (
+                self.rows["upper_gum"],
+                self.tris["upper_gum"],
+            ),
+        ) = soft
+        self.rows["lips"], self.tris["lips"] = lips
+        skin = max(heads, key=lambda rt: rt[0].size)
+        self.rows["skin"], self.tris["skin"] = skin
+        self.rest = rest
+        # the slit's edges: lip vertices on the lip line (the lips overlap 0.4 mm at rest)
+        lr = lips[0]
+        on_line = lr[(np.abs(rest[lr, 1] - MOUTH_Y) < 3e-4) & (rest[lr, 2] > 0.066)]
+        opened = np.array(deformer.deform_pose(_pose(weights={"aa": 1.0}))[0])
+        drops = rest[on_line, 1] - opened[on_line, 1]
+        self.rows["lower_edge"] = on_line[drops > 0.004]
+        self.rows["upper_edge"] = on_line[drops < 0.002]
+        self.occluders = np.concatenate(
+            [self.tris[k] for k in self.tris]  # every part of the face round the mouth
+        )
+
+    def tongue_tip(self, p: np.ndarray) -> np.ndarray:
+        """The tongue's front-most point (the tip at rest, wherever it is moved)."""
+        rows = self.rows["tongue"]
+        return p[rows[np.argmax(self.rest[rows, 2])]]
+
+
+@pytest.fixture(scope="module")
+def mouth(character, deformer):
+    return Mouth(character, deformer)
+
+
+def _viseme(deformer, viseme: str) -> np.ndarray:
+    weights = tomllib.loads((ADA / "character.toml").read_text(encoding="utf-8"))["visemes"]
+    return np.array(deformer.deform_pose(_pose(weights=weights[viseme]))[0])
+
+
+def _covered(p: np.ndarray, tris: np.ndarray, rows: np.ndarray, eps: float = 2e-4) -> np.ndarray:
+    """Per row: is the point hidden, seen from the front (+Z, orthographic), by a triangle?"""
+    q = p[rows]
+    a, b, c = p[tris[:, 0]], p[tris[:, 1]], p[tris[:, 2]]
+    lo = np.minimum(np.minimum(a, b), c)[:, :2]
+    hi = np.maximum(np.maximum(a, b), c)[:, :2]
+    keep = (hi >= q[:, :2].min(axis=0)).all(axis=1) & (lo <= q[:, :2].max(axis=0)).all(axis=1)
+    a, b, c = a[keep], b[keep], c[keep]
+    out = np.zeros(rows.size, dtype=bool)
+    for start in range(0, rows.size, 256):
+        pt = q[start : start + 256, None, :]
+        d, e, f = b[None, :, :2] - a[None, :, :2], c[None, :, :2] - a[None, :, :2], pt[..., :2]
+        f = f - a[None, :, :2]
+        den = d[..., 0] * e[..., 1] - d[..., 1] * e[..., 0]
+        ok = np.abs(den) > 1e-14
+        den = np.where(ok, den, 1.0)
+        u = (f[..., 0] * e[..., 1] - f[..., 1] * e[..., 0]) / den
+        v = (d[..., 0] * f[..., 1] - d[..., 1] * f[..., 0]) / den
+        inside = ok & (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0)
+        z = (
+            a[None, :, 2]
+            + u * (b[None, :, 2] - a[None, :, 2])
+            + v * (c[None, :, 2] - a[None, :, 2])
+        )
+        out[start : start + 256] = (inside & (z > pt[..., 2] + eps)).any(axis=1)
+    return out
+
+
+def _visible(mouth, p: np.ndarray, part: str) -> np.ndarray:
+    rows = mouth.rows[part]
+    return rows[~_covered(p, mouth.occluders, rows)]
+
+
+def _welded(p: np.ndarray, tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(points, triangles)`` with the vertices at one position made one vertex."""
+    points, inverse = np.unique(p.round(7), axis=0, return_inverse=True)
+    return points, inverse.ravel()[tris]
+
+
+def _winding(p: np.ndarray, tris: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Generalised winding number of points ``q`` about the closed surface ``tris`` (1 inside)."""
+    out = np.zeros(q.shape[0])
+    for start in range(0, q.shape[0], 64):
+        a, b, c = (p[tris[:, k]][None] - q[start : start + 64, None] for k in range(3))
+        la, lb, lc = (np.linalg.norm(v, axis=2) for v in (a, b, c))
+        det = np.einsum("ijk,ijk->ij", a, np.cross(b, c))
+        den = (
+            la * lb * lc
+            + np.einsum("ijk,ijk->ij", a, b) * lc
+            + np.einsum("ijk,ijk->ij", b, c) * la
+            + np.einsum("ijk,ijk->ij", c, a) * lb
+        )
+        out[start : start + 64] = 2.0 * np.arctan2(det, den).sum(axis=1) / (4.0 * np.pi)
+    return out
+
+
+def test_the_mouth_parts_are_found(mouth):
+    for part in ("upper_teeth", "lower_teeth", "tongue", "cavity", "upper_gum", "lower_gum"):
+        assert mouth.rows[part].size > 100, part
+    assert mouth.rows["upper_edge"].size > 10 and mouth.rows["lower_edge"].size > 10
+
+
+def test_skin_and_cavity_are_one_closed_surface_facing_out(mouth):
+    """No opening anywhere: an open mouth shows the cavity, never the back of the head."""
+    tris = np.concatenate([mouth.tris[k] for k in ("skin", "lips", "cavity")])
+    p, tris = _welded(mouth.rest.astype(np.float64), tris)
+    half = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
+    _, count = np.unique(np.sort(half, axis=1), axis=0, return_counts=True)
+    assert (count >= 2).all(), f"{(count == 1).sum()} open edges"
+    # every edge is used once in each direction: consistently wound
+    directed, dcount = np.unique(half, axis=0, return_counts=True)
+    assert (dcount == 1).sum() > 0.999 * directed.shape[0]
+    volume = np.einsum("ij,ij->i", p[tris[:, 0]], np.cross(p[tris[:, 1]], p[tris[:, 2]])).sum()
+    assert volume > 0.0  # outward: the cavity's triangles face into the mouth
+
+
+def test_the_cavity_lies_behind_the_lips_inside_the_head(mouth, deformer):
+    for viseme in ("sil", "aa", "oh"):
+        p = _viseme(deformer, viseme)
+        cav = p[mouth.rows["cavity"]]
+        lip_front = p[mouth.rows["lips"], 2].max()
+        assert cav[:, 2].max() < lip_front - 0.004, viseme
+        # small: it never reaches the back of the head or out of the cheeks
+        assert cav[:, 2].min() > -0.015 and np.abs(cav[:, 0]).max() < 0.035, viseme
+        assert np.abs(cav[:, 1] - MOUTH_Y).max() < 0.045, viseme
+
+
+@pytest.mark.parametrize("viseme", ["sil", "PP"])
+def test_closed_lips_hide_the_whole_inside_of_the_mouth(mouth, deformer, viseme):
+    p = _viseme(deformer, viseme)
+    for part in ("upper_teeth", "lower_teeth", "tongue", "upper_gum", "lower_gum", "cavity"):
+        shown = _visible(mouth, p, part)
+        assert shown.size == 0, f"{viseme}: {shown.size} {part} vertices show"
+
+
+def test_PP_presses_the_lips_together(mouth, deformer):
+    p = _viseme(deformer, "PP")
+    up, lo = mouth.rows["upper_edge"], mouth.rows["lower_edge"]
+    xs = np.linspace(-0.7, 0.7, 15) * MOUTH_HALF_WIDTH
+    y_up = np.interp(xs, np.sort(p[up, 0]), p[up[np.argsort(p[up, 0])], 1])
+    y_lo = np.interp(xs, np.sort(p[lo, 0]), p[lo[np.argsort(p[lo, 0])], 1])
+    assert (y_lo >= y_up - 5e-5).all(), "the lips part along the mouth line"
+    assert (y_lo - y_up < 0.005).all(), "one lip slides far over the other"
+
+
+@pytest.mark.parametrize(
+    "viseme,upper,lower",
+    [
+        ("aa", 80, 50),
+        ("oh", 50, 30),
+        ("E", 60, 20),
+        ("ih", 50, 0),
+        ("SS", 50, 0),
+        ("DD", 50, 10),
+        ("TH", 50, 0),
+        ("FF", 10, 0),  # the upper incisors rest on the lower lip
+    ],
+)
+def test_open_mouths_show_the_teeth_between_the_lips(mouth, deformer, viseme, upper, lower):
+    p = _viseme(deformer, viseme)
+    assert _visible(mouth, p, "upper_teeth").size >= upper
+    assert _visible(mouth, p, "lower_teeth").size >= lower
+    # each set is behind its lip (compared across the middle of the mouth)
+    for part, lip in (("upper_teeth", "upper_edge"), ("lower_teeth", "lower_edge")):
+        edge = mouth.rows[lip][np.abs(mouth.rest[mouth.rows[lip], 0]) < 0.01]
+        rows = mouth.rows[part][np.abs(mouth.rest[mouth.rows[part], 0]) < 0.01]
+        assert p[rows, 2].max() < p[edge, 2].min() - 0.002, part
+
+
+@pytest.mark.parametrize("viseme", ["sil", "aa"])
+def test_the_crowns_stand_in_the_mouth_and_the_roots_in_the_gums(mouth, deformer, viseme):
+    """Biting edges are in the mouth's air (outside the closed skin-and-cavity surface)."""
+    p = _viseme(deformer, viseme).astype(np.float64)
+    tris = np.concatenate([mouth.tris[k] for k in ("skin", "lips", "cavity")])
+    up, lo = mouth.rows["upper_teeth"], mouth.rows["lower_teeth"]
+    rest = mouth.rest
+    edges = np.concatenate([up[rest[up, 1] < MOUTH_Y + 0.001], lo[rest[lo, 1] > MOUTH_Y - 0.003]])
+    assert edges.size > 50
+    w = _winding(p, tris, p[edges])
+    assert np.abs(w).max() < 0.05, (
+        f"{viseme}: a biting edge inside the head ({np.abs(w).max():.2f})"
+    )
+    # the check can fail: points in the lips are inside
+    lips = mouth.rows["lips"]
+    assert np.median(_winding(p, tris, p[lips[::20]] - [0.0, 0.0, 0.002])) > 0.95
+
+
+def test_the_lower_teeth_follow_the_jaw_and_the_upper_teeth_the_head(mouth, deformer):
+    rest = mouth.rest
+    turn = Rotation.from_euler("XYZ", (12.0, 0.0, 0.0), degrees=True)
+    p = np.array(deformer.deform_pose(_pose({"jaw": (12.0, 0.0, 0.0)}))[0])
+    lo, up = mouth.rows["lower_teeth"], mouth.rows["upper_teeth"]
+    expect = turn.apply(rest[lo] - REST["jaw"]) + REST["jaw"]
+    np.testing.assert_allclose(p[lo], expect, atol=2e-5)
+    np.testing.assert_allclose(p[up], rest[up], atol=1e-6)
+    for part in ("lower_gum", "tongue"):
+        rows = mouth.rows[part]
+        np.testing.assert_allclose(
+            p[rows], turn.apply(rest[rows] - REST["jaw"]) + REST["jaw"], atol=2e-5
+        )
+    # the visemes open the jaw as morphs: the lower teeth drop with the lower lip
+    a = _viseme(deformer, "aa")
+    teeth_drop = (rest[lo, 1] - a[lo, 1]).mean()
+    lip_drop = (rest[mouth.rows["lower_edge"], 1] - a[mouth.rows["lower_edge"], 1]).max()
+    assert teeth_drop > 0.01 and abs(teeth_drop - lip_drop) < 0.005
+    np.testing.assert_allclose(a[up], rest[up], atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "viseme", ["sil", "PP", "FF", "kk", "CH", "SS", "RR", "aa", "E", "ih", "oh", "ou"]
+)
+def test_the_tongue_stays_behind_the_teeth(mouth, deformer, viseme):
+    p = _viseme(deformer, viseme)
+    tip = mouth.tongue_tip(p)
+    lo = mouth.rows["lower_teeth"]
+    incisors = lo[np.abs(mouth.rest[lo, 0]) < 0.004]
+    assert tip[2] < p[incisors, 2].max() - 0.001, f"{viseme}: the tip is past the lower incisors"
+    assert tip[1] < p[mouth.rows["upper_teeth"], 1].min(), f"{viseme}: the tip is up"
+
+
+def test_the_tongue_tip_comes_forward_between_the_teeth_for_TH(mouth, deformer):
+    rest, p = mouth.rest, _viseme(deformer, "TH")
+    tip = mouth.tongue_tip(p)
+    up, lo = mouth.rows["upper_teeth"], mouth.rows["lower_teeth"]
+    up, lo = up[np.abs(rest[up, 0]) < 0.004], lo[np.abs(rest[lo, 0]) < 0.004]  # incisors
+    assert tip[2] > p[lo, 2].max() + 0.001  # past the lower incisors
+    assert tip[2] > mouth.tongue_tip(rest)[2] + 0.006
+    assert p[lo, 1].max() < tip[1] < p[up, 1].min() + 0.001  # between the biting edges
+    assert _visible(mouth, p, "tongue").size >= 10
+
+
+@pytest.mark.parametrize("viseme", ["DD", "nn"])
+def test_the_tongue_tip_rises_behind_the_upper_teeth_for_DD_and_nn(mouth, deformer, viseme):
+    rest, p = mouth.rest, _viseme(deformer, viseme)
+    tip = mouth.tongue_tip(p)
+    up = mouth.rows["upper_teeth"]
+    incisors = up[np.abs(rest[up, 0]) < 0.004]
+    assert tip[1] > p[incisors, 1].min() + 0.003  # up behind the upper incisors
+    assert tip[2] < p[incisors, 2].min()  # and behind them, not through them
+    assert tip[1] > mouth.tongue_tip(rest)[1] + 0.008
+    assert _visible(mouth, p, "tongue").size >= 10
 
 
 # ---------------------------------------------------------------- clips
@@ -440,7 +725,7 @@ def test_woz_app_inspect_reports_the_character(capsys):
     assert set(CLIPS) <= set(doc["clips"])
     lo, hi = np.array(doc["bounds"])
     assert abs(lo[1]) < 0.005 and 1.64 < hi[1] < 1.72
-    assert 15_000 <= doc["vertices"] <= 32_000
+    assert 15_000 <= doc["vertices"] <= MAX_VERTICES
     assert main(["inspect", str(ADA), "--json", "--clip", "wave", "--time", "1.2"]) == 0
     waving = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert waving["bounds"][1][1] > hi[1] + 0.1  # the hand goes up above the head

@@ -1,8 +1,11 @@
-"""Golden images of the bundled character: neutral face, blink, aa, happy and a wave frame.
+"""Golden images of the bundled character: neutral face, blink, aa, happy, a wave frame, and a
+close-up of the mouth for each of the 15 visemes (``ada_viseme_<name>.png``, posed with the
+morph weights of ``character.toml`` ``[visemes]``).
 
 Regenerate after a deliberate change to the character with
 ``WOZ_UPDATE_GOLDEN=1 pytest tests/character/test_bundled_golden.py`` and look at the PNGs in
-``tests/character/golden/``.  The comparison tolerates small rasterisation differences.
+``tests/character/golden/`` (``scripts/viseme_sheet.py`` draws the visemes as one sheet).  The
+comparison tolerates small rasterisation differences.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import pytest
 from PIL import Image
 
 from woz_app.motion import Pose
+from woz_app.motion.names import VISEMES
 
 pytestmark = pytest.mark.gl
 
@@ -84,3 +88,39 @@ def test_blink_and_aa_differ_from_neutral() -> None:
     img = {n: np.asarray(Image.open(p).convert("RGB"), dtype=np.int16) for n, p in paths.items()}
     for n in ("blink", "aa", "happy"):
         assert np.abs(img[n] - img["neutral"]).max(axis=2).astype(bool).mean() > 0.005, n
+
+
+MOUTH = (0.0, 1.512, 0.06)
+"""The close-ups look at the mouth from 0.3 m, straight ahead, with a 12° field of view."""
+
+
+def _mouth_image(gl, viseme: str) -> np.ndarray:
+    character, character_mesh, scene_mod, orbit, renderer = gl
+    drawable = character_mesh.CharacterMesh(character)
+    cam = orbit.OrbitCamera(target=MOUTH, distance_m=0.3, yaw_deg=0.0, pitch_deg=0.0, yfov_deg=12.0)
+    scene = scene_mod.CharacterScene(drawable, cam, floor=False)
+    scene.update(Pose.from_channels(weights=dict(character.settings["visemes"][viseme])))
+    return renderer.render(scene)
+
+
+@pytest.mark.parametrize("viseme", VISEMES)
+def test_viseme_golden(gl, viseme) -> None:
+    _compare(_mouth_image(gl, viseme), f"ada_viseme_{viseme}.png")
+
+
+def _teeth_pixels(image: np.ndarray) -> int:
+    """Pixels of enamel: bright and nearly grey (skin, lips, tongue and gums are saturated)."""
+    rgb = image.astype(np.int16)
+    bright = rgb.min(axis=2) > 150
+    grey = (rgb.max(axis=2) - rgb.min(axis=2)) < 45
+    return int(np.count_nonzero(bright & grey))
+
+
+@pytest.mark.parametrize(
+    ("viseme", "least", "most"),
+    [("sil", 0, 0), ("PP", 0, 0), ("aa", 250, None), ("E", 120, None), ("ih", 60, None)],
+)
+def test_the_teeth_show_only_when_the_lips_part(gl, viseme, least, most) -> None:
+    count = _teeth_pixels(_mouth_image(gl, viseme))
+    assert count >= least, f"{viseme}: {count} enamel pixels"
+    assert most is None or count <= most, f"{viseme}: {count} enamel pixels"

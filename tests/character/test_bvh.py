@@ -234,25 +234,57 @@ MALFORMED = [
     (
         "bad number",
         lambda s: s.replace("0 0 0 4 5 6", "0 0 0 4 x 6"),
-        ["<string>:20", "'x' is not a number"],
+        ["<string>:20:9:", "not a finite number"],
     ),
-    ("nan", lambda s: s.replace("0 0 0 4 5 6", "0 0 0 4 nan 6"), [":20", "not a number"]),
+    ("nan", lambda s: s.replace("0 0 0 4 5 6", "0 0 0 4 nan 6"), [":20:9:", "not a finite"]),
+    ("inf", lambda s: s.replace("0 0 0 4 5 6", "0 0 0 inf 5 6"), [":20:7:", "not a finite"]),
+    ("overflow", lambda s: s.replace("0 0 0 4 5 6", "0 0 0 4 5 1e309"), [":20:11:", "finite"]),
     ("no frames line", lambda s: s.replace("Frames: 2", "Frams 2"), ["<string>:17", "Frames: N"]),
     (
         "bad frame count",
         lambda s: s.replace("Frames: 2", "Frames: two"),
-        [":17", "'two' is not an integer"],
+        [":17", "frame count is not a whole number"],
     ),
     (
         "bad frame time",
         lambda s: s.replace("Frame Time: 0.1", "Frame Time: 0"),
         [":18", "frame time must be positive"],
     ),
+    (
+        "frame time nan",
+        lambda s: s.replace("Frame Time: 0.1", "Frame Time: nan"),
+        [":18", "frame time is not a finite number"],
+    ),
+    (
+        "frame time inf",
+        lambda s: s.replace("Frame Time: 0.1", "Frame Time: inf"),
+        [":18", "frame time is not a finite number"],
+    ),
+    (
+        "negative frame count",
+        lambda s: s.replace("Frames: 2", "Frames: -2"),
+        [":17", "not a whole number >= 0"],
+    ),
+    (
+        "exponent frame count",
+        lambda s: s.replace("Frames: 2", "Frames: 1e12"),
+        [":17", "not a whole number >= 0"],
+    ),
+    (
+        "declared frames beyond the data",
+        lambda s: s.replace("Frames: 2", "Frames: 300000"),
+        [":20", "truncated", "Frames: 300000", "only 2 frames"],
+    ),
     ("missing frame time", lambda s: s.split("Frame Time")[0], ["without 'Frame Time:'"]),
     (
         "unknown channel",
         lambda s: s.replace("Zrotation Xrotation", "Zrotation Wrotation"),
-        ["<string>:9", "unknown channel 'Wrotation'"],
+        ["<string>:9:26:", "unknown channel name", "expected Xposition"],
+    ),
+    (
+        "channel twice",
+        lambda s: s.replace("Zrotation Xrotation", "Zrotation zROTATION"),
+        ["<string>:9:26:", "channel Zrotation listed twice"],
     ),
     (
         "channel count",
@@ -264,7 +296,16 @@ MALFORMED = [
         lambda s: s.replace("OFFSET 0 10 0", "OFFSET 0 10"),
         [":8", "OFFSET needs 3 numbers"],
     ),
-    ("offset text", lambda s: s.replace("OFFSET 0 10 0", "OFFSET 0 ten 0"), [":8", "not numbers"]),
+    (
+        "offset text",
+        lambda s: s.replace("OFFSET 0 10 0", "OFFSET 0 ten 0"),
+        [":8:14:", "OFFSET value 2 is not a finite number"],
+    ),
+    (
+        "offset nan",
+        lambda s: s.replace("OFFSET 0 10 0", "OFFSET 0 10 nan"),
+        [":8:17:", "OFFSET value 3 is not a finite number"],
+    ),
     (
         "missing brace",
         lambda s: s.replace("  }\n}\nMOTION", "  }\nMOTION"),
@@ -285,7 +326,7 @@ MALFORMED = [
     (
         "stray word",
         lambda s: s.replace("  OFFSET 0 0 0", "  OFFSET 0 0 0\n  Bogus"),
-        [":5", "unexpected 'Bogus'"],
+        [":5:3:", "unexpected word in HIERARCHY", "expected ROOT"],
     ),
     ("joint outside", lambda s: s.replace("ROOT Hips", "JOINT Hips"), [":2", "outside a joint"]),
 ]
@@ -302,5 +343,5 @@ def test_malformed_input_names_the_problem(what: str, edit: object, needles: lis
 
 
 def test_missing_file_is_a_clip_error(tmp_path: Path) -> None:
-    with pytest.raises(ClipError, match="cannot read BVH file"):
+    with pytest.raises(ClipError, match=r"nope\.bvh: no such BVH file"):
         load_bvh(tmp_path / "nope.bvh")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import json
+import shutil
 import struct
 from pathlib import Path
 from typing import Any
@@ -197,7 +198,11 @@ def test_inspect_character_dir_with_listed_clips(
     bvh = TESTDATA / "bvh" / "test_freebvh.bvh"
     if not (model.is_file() and bvh.is_file()):
         pytest.fail("test data missing from tests/data")
-    (tmp_path / "character.toml").write_text(f'model = "{model}"\n[clips]\nmix = "{bvh}"\n')
+    shutil.copy(model, tmp_path / model.name)  # a character's files stay in its folder
+    shutil.copy(bvh, tmp_path / bvh.name)
+    (tmp_path / "character.toml").write_text(
+        f'model = "{model.name}"\n[clips]\nmix = "{bvh.name}"\n'
+    )
     assert cli.main(["inspect", str(tmp_path), "--json"]) == 0
     rest = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert rest["clips"]["mix"] == pytest.approx(68 / 30.0, abs=1e-3)  # 69 frames at 30 fps

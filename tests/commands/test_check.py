@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -70,7 +71,7 @@ def test_directories(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     lib = tmp_path / "lib"
     lib.mkdir()
     (lib / "utterances.toml").write_text("")
-    assert main(["check", str(lib)]) == 2
+    assert main(["check", str(lib)]) == 1  # a library without utterances
     empty = tmp_path / "empty"
     empty.mkdir()
     assert main(["check", str(empty)]) == 1
@@ -93,11 +94,11 @@ def test_subprocess_exit_status(bad: Path) -> None:
 def test_behaviour_with_real_bvh_clip(
     tmp_path: Path, testdata: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    bvh = (testdata / "bvh" / "cmu_12_01_walk.bvh").resolve()
+    shutil.copy(testdata / "bvh" / "cmu_12_01_walk.bvh", tmp_path)
     path = tmp_path / "walk.xml"
     path.write_text(
-        f'<Behaviour version="1">\n  <Loop name="main"><Keyframes src="{bvh}"/></Loop>\n'
-        "</Behaviour>\n"
+        '<Behaviour version="1">\n  <Loop name="main"><Keyframes src="cmu_12_01_walk.bvh"/>'
+        "</Loop>\n</Behaviour>\n"
     )
     assert main(["check", str(path)]) == 0
     assert capsys.readouterr().out.startswith(f"OK {path}: 1 definition, inputs: none")
@@ -112,3 +113,35 @@ def test_bundled_character_behaviour(capsys: pytest.CaptureFixture[str]) -> None
         pytest.fail("bundled character not built")
     assert main(["check", str(folder)]) == 0
     assert f"OK {folder / 'behaviour.xml'}:" in capsys.readouterr().out
+
+
+def test_clip_files_are_checked(
+    tmp_path: Path, testdata: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bvh = testdata / "bvh" / "bvh_test2.bvh"
+    assert main(["check", str(bvh)]) == 0
+    assert capsys.readouterr().out == f"OK {bvh}: clip 'bvh_test2', {60 * 0.008333:g} s\n"
+    bad = tmp_path / "bad.bvh"
+    bad.write_text(bvh.read_text().replace("Frames: 61", "Frames: 62"))
+    assert main(["check", str(bad)]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.startswith(f"{bad}:")
+    assert "truncated" in captured.err and len(captured.err.strip().splitlines()) == 1
+
+
+def test_a_malformed_limits_variable_is_one_line(
+    good: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("WOZ_APP_LIMITS", "max_xml_depht=3")
+    assert main(["check", str(good)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("woz-app check: WOZ_APP_LIMITS: unknown limit")
+
+
+def test_the_limits_variable_applies(
+    good: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("WOZ_APP_LIMITS", "max_xml_elements=5")
+    assert main(["check", str(good)]) == 1
+    assert "max_xml_elements=5" in capsys.readouterr().err

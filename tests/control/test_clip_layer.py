@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import shutil
 from datetime import datetime
 from pathlib import Path
 
@@ -310,10 +311,10 @@ def test_a_bvh_clip_in_a_behaviour_is_fitted_to_the_character(tmp_path, testdata
     from woz_app.character.character_file import load_character
 
     character = load_character(ADA)
-    bvh = testdata / "bvh" / "01_01.bvh"
+    shutil.copy(testdata / "bvh" / "01_01.bvh", tmp_path / "walk.bvh")  # inside its folder
     xml = tmp_path / "behaviour.xml"
     xml.write_text(
-        f'<Behaviour version="1"><Loop name="main"><Keyframes src="{bvh}"/></Loop></Behaviour>'
+        '<Behaviour version="1"><Loop name="main"><Keyframes src="walk.bvh"/></Loop></Behaviour>'
     )
     messages: list[str] = []
     motion = load_character_motion(xml, character, messages.append)

@@ -288,7 +288,7 @@ def test_catalogue_uses_every_tag_and_runs_with_events() -> None:
 
 
 def test_load_behaviour_missing_file(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    with pytest.raises(BehaviourError, match="cannot read the file"):
+    with pytest.raises(BehaviourError, match="no such behaviour file"):
         load_behaviour(tmp_path / "nope.xml")
 
 

@@ -9,7 +9,9 @@ import pytest
 
 from tests.motion.helpers import assert_pose_close
 from tests.motion.xml_samples import CATALOGUE, DESIGN_EXAMPLE
+from woz_app.limits import Limits, use_limits
 from woz_app.motion import (
+    BehaviourError,
     ClipData,
     Track,
     load_behaviour,
@@ -92,5 +94,9 @@ def test_save_rebases_clip_paths(tmp_path: Path) -> None:
     out = tmp_path / "elsewhere" / "copy.xml"
     b.save(out)
     assert 'src="../char/clips/c.clip.json"' in out.read_text()
-    again = load_behaviour(out)
+    # the clip is outside the copy's folder: refused by default, loaded when allowed
+    with pytest.raises(BehaviourError, match="outside the behaviour's folder"):
+        load_behaviour(out)
+    with use_limits(Limits.from_text("allow_outside_files=1")):
+        again = load_behaviour(out)
     assert_pose_close(again.main.sample(0.5), b.main.sample(0.5))

@@ -105,15 +105,23 @@ def test_logging_after_close_is_an_error(make_session):
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
-def test_writer_failure_is_surfaced_not_swallowed():
-    writer = EventLogWriter(Path("/dev/full")).start()  # every flush fails with ENOSPC
+def test_writer_failure_is_surfaced_not_swallowed(tmp_path):
+    spare = tmp_path / "spare"
+    spare.mkdir()
+    writer = EventLogWriter(Path("/dev/full"), spare_dir=spare).start()  # every write: ENOSPC
     writer.write(marker(0.0, "lost"))
-    writer._thread.join(5)  # the thread stops at its first failure
-    assert isinstance(writer.failure, OSError)
-    with pytest.raises(SessionFileError, match="failed"):
-        writer.write(marker(1.0, "refused"))
-    with pytest.raises(SessionFileError, match="failed"):
+    writer.write(marker(1.0, "not refused: it goes to the fallback file"))
+    with pytest.raises(SessionFileError, match="No space left") as info:
         writer.close()
+    assert isinstance(writer.failure, OSError)
+    status = writer.status()
+    assert status.written == 0 and status.in_fallback == 2 and status.lost == 0
+    assert not status.complete and status.fallback is not None
+    assert status.fallback.parent == spare, "never a fallback file next to a device"
+    assert str(status.fallback) in str(info.value)
+    fallback = read_events(status.fallback)
+    assert [e.type for e in fallback] == ["error", "marker", "marker"]
+    assert fallback.events[0].fields["where"] == "session_log"
 
 
 def test_unopenable_log_fails_at_start(tmp_path):
@@ -128,10 +136,14 @@ def test_write_before_start_is_a_state_error(tmp_path):
 
 def test_bad_event_fails_at_the_call_site(tmp_path):
     with EventLogWriter(tmp_path / "e.jsonl") as writer:
-        with pytest.raises(SessionLogError):
-            writer.write(parameter(0.0, "x", float("inf")))
+        with pytest.raises(SessionLogError, match="set is not JSON"):
+            writer.write(parameter(0.0, "x", {1, 2}))  # type: ignore[arg-type]
+        writer.write(parameter(0.0, "x", float("inf")))  # written as null, with a warning
         writer.write(marker(0.0, "fine"))
-    assert [e.type for e in read_events(tmp_path / "e.jsonl")] == ["marker"]
+    log = read_events(tmp_path / "e.jsonl")
+    assert [e.type for e in log] == ["parameter", "warning", "marker"]
+    assert log.events[0].fields["value"] is None
+    assert "value" in str(log.events[1].fields["message"])
 
 
 def _write(path: Path, text: str) -> Path:

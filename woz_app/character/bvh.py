@@ -15,8 +15,16 @@ itself, following ``reference/formats.md`` §3:
   and kept in :attr:`BvhFile.warnings`); their columns are dropped from the frame data.
 * ``MOTION``, ``Frames: N`` and ``Frame Time: dt`` (space or TAB, any case); ``dt`` keeps the
   full double precision of the text (``0.0417083750417``).
-* Frame data is parsed in one vectorised step; a truncated or malformed block raises
-  :class:`~woz_app.motion.errors.ClipError` naming the file and line.
+* Frame data is parsed in vectorised chunks; a truncated or malformed block raises
+  :class:`~woz_app.motion.errors.ClipError` naming the file, line and column (never quoting
+  the file's text).
+
+Hostile files: the file is read with :func:`woz_app.safe_files.read_bytes` (regular files of
+at most ``max_motion_mb``), and the declared frame count is checked against the data actually
+present and against the limits of :mod:`woz_app.limits` (``bvh_max_frames``,
+``bvh_max_joints``, ``bvh_max_channels``, ``max_duration_s``, ``max_coordinate`` for OFFSETs
+and position channels, ``max_array_mb`` for the decoded rotations) before anything is
+allocated; those raise :class:`~woz_app.errors.InputLimitError`.
 
 Conventions
 -----------
@@ -44,10 +52,22 @@ from pathlib import Path
 
 import numpy as np
 
-from woz_app.character.bvh_parser import parse_frames, parse_hierarchy, parse_motion_header
+from woz_app.character.bvh_parser import (
+    MotionHeader,
+    RawNode,
+    count_frames,
+    limit_error,
+    parse_frames,
+    parse_hierarchy,
+    parse_motion_header,
+    shown,
+)
 from woz_app.character.quat import quat_mul, quat_to_matrix3
+from woz_app.errors import InputFileError
+from woz_app.limits import Limits, current_limits
 from woz_app.motion.errors import ClipError
 from woz_app.motion.pose import FloatArray
+from woz_app.safe_files import read_bytes
 
 __all__ = ["BvhFile", "BvhJoint", "load_bvh", "parse_bvh"]
 
@@ -251,53 +271,80 @@ class BvhFile:
 # ---------------------------------------------------------------------- parsing
 
 
-def load_bvh(path: str | Path) -> BvhFile:
-    """Read and parse a BVH file.
+def load_bvh(path: str | Path, *, limits: Limits | None = None) -> BvhFile:
+    """Read and parse a BVH file (a regular file of at most ``max_motion_mb``).
+
+    Text is UTF-8 (a byte-order mark is skipped); a file that is not valid UTF-8 is read as
+    Latin-1, as old exporters wrote it.
 
     Raises
     ------
     ClipError
-        When the file cannot be read or is malformed; the message names the file and line.
+        When the file cannot be read or is malformed; the message names the file and line,
+        and never quotes the file's content.
+    InputLimitError
+        The file, or a count it declares, is past a limit of :mod:`woz_app.limits`.
     """
     p = Path(path)
+    lim = limits if limits is not None else current_limits()
     try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise ClipError(f"{p}: cannot read BVH file: {exc.strerror or exc}") from exc
+        data = read_bytes(p, "max_motion_mb", what="BVH file", limits=lim)
+    except InputFileError as exc:
+        raise ClipError(str(exc)) from None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
         text = data.decode("latin-1")
-    return parse_bvh(text, source=str(p))
+    return parse_bvh(text, source=str(p), limits=lim)
 
 
-def parse_bvh(text: str, source: str = "<string>") -> BvhFile:
+def parse_bvh(text: str, source: str = "<string>", *, limits: Limits | None = None) -> BvhFile:
     """Parse BVH text (see the module docstring for what is accepted).
+
+    The frame data is checked against what the header declares before it is allocated, and
+    against the limits ``bvh_max_frames``, ``bvh_max_joints``, ``bvh_max_channels``,
+    ``max_duration_s``, ``max_coordinate`` and ``max_array_mb`` (the ``(frames, joints, 4)``
+    rotations a conversion builds).
 
     Raises
     ------
     ClipError
-        ``"<source>:<line>: <problem>"`` for malformed input.
+        ``"<source>:<line>[:<column>]: <problem>"`` for malformed input.
+    InputLimitError
+        Past a limit (the message names it and how to raise it).
     """
+    lim = limits if limits is not None else current_limits()
     lines = text.removeprefix("\ufeff").splitlines()
-    nodes, motion_line = parse_hierarchy(lines, source)
-    frame_count, frame_time, data_line = parse_motion_header(lines, motion_line, source)
+    nodes, motion_line = parse_hierarchy(lines, source, lim)
+    header = parse_motion_header(lines, motion_line, source, lim)
     widths = [len(n.channels or ()) for n in nodes]
     total = sum(widths)
-    frames = parse_frames(lines, data_line, frame_count, total, source)
+    present = count_frames(lines, header, total, source)
+    n_kept = sum(1 for n in nodes if n.root == 0)
+    decoded = header.frames * max(n_kept, 1) * 4 * 8
+    if decoded > lim.bytes_limit("max_array_mb"):
+        raise limit_error(
+            f"{source}:{header.frames_line}",
+            f"{header.frames} frames of {n_kept} joints decode to "
+            f"{decoded / (1024 * 1024):.0f} MiB of rotations",
+            "max_array_mb",
+            lim,
+        )
+    frames = parse_frames(lines, header, total, source)
+    frame_count = header.frames
+    _check_positions(nodes, frames, source, header, lim)
 
     warnings: list[str] = []
     n_roots = 1 + max(n.root for n in nodes)
     if n_roots > 1:
-        msg = f"{source}: {n_roots} ROOT hierarchies; using the first ('{nodes[0].name}')"
+        msg = f"{source}: {n_roots} ROOT hierarchies; using the first ({shown(nodes[0].name)})"
         _log.warning(msg)
         warnings.append(msg)
-    if len(frames) > frame_count:
-        extra = len(frames) - frame_count
+    extra = present - frame_count
+    if total and extra > 0:
         msg = f"{source}: {extra} frame lines beyond 'Frames: {frame_count}' ignored"
         _log.warning(msg)
         warnings.append(msg)
-        frames = frames[:frame_count]
 
     starts = np.concatenate([[0], np.cumsum(widths)]).astype(int)
     keep = [i for i, n in enumerate(nodes) if n.root == 0]
@@ -325,8 +372,29 @@ def parse_bvh(text: str, source: str = "<string>") -> BvhFile:
     return BvhFile(
         source=source,
         joints=tuple(joints),
-        frame_time=frame_time,
+        frame_time=header.frame_time,
         frames=np.ascontiguousarray(frames[:, columns]),
         channel_start=tuple(channel_start),
         warnings=tuple(warnings),
     )
+
+
+def _check_positions(
+    nodes: list[RawNode], frames: FloatArray, source: str, header: MotionHeader, lim: Limits
+) -> None:
+    """Refuse position channel values larger in magnitude than ``max_coordinate``."""
+    col = 0
+    for node in nodes:
+        for chan in node.channels or ():
+            if chan.endswith("position") and frames.shape[0]:
+                values = frames[:, col]
+                if float(np.max(np.abs(values))) > lim.max_coordinate:
+                    frame = int(np.argmax(np.abs(values) > lim.max_coordinate))
+                    raise limit_error(
+                        f"{source}:{header.frames_line}",
+                        f"frame {frame + 1}: the {chan} of joint {shown(node.name)} is larger "
+                        "in magnitude",
+                        "max_coordinate",
+                        lim,
+                    )
+            col += 1

@@ -27,101 +27,178 @@ Everything read is kept in ``Character.settings`` with paths resolved to absolut
 ``settings["behaviour"]: Path | None``, ``settings["visemes"]: dict[str, dict[str, float]]``,
 ``settings["gaze"]: dict[str, str]``, ``settings["clips"]: dict[str, str]``,
 ``settings["character_dir"]: Path``.  Errors name the file and key.
+
+Hostile files (:mod:`woz_app.limits`): the file is read as UTF-8 (or UTF-16/32 with a BOM) of at
+most ``max_text_mb``, nested at most ``max_toml_depth`` deep; every key's type is checked;
+``model``, ``behaviour`` and every clip file must lie inside the character's folder (symlinks
+resolved; ``allow_outside_files`` lifts it); viseme weights are finite numbers from −10 to 10.
+A viseme mapped to a morph the model does not have is a warning in ``Character.warnings``.
 """
 
 from __future__ import annotations
 
+import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from woz_app.character.container import describe
 from woz_app.character.errors import CharacterError, CharacterFileError
 from woz_app.character.gltf import load_model
 from woz_app.character.model import Character
 from woz_app.character.skeleton import Skeleton
+from woz_app.errors import InputFileError, InputLimitError, OutsideFolderError
+from woz_app.limits import Limits, current_limits
 from woz_app.motion.names import HUMANOID_BONES, VISEMES
+from woz_app.safe_files import check_containers, check_depth, confine, read_text
 
 __all__ = ["CHARACTER_FILE", "load_character", "read_character_file"]
 
 CHARACTER_FILE = "character.toml"
 _MODEL_SUFFIXES = (".glb", ".gltf", ".vrm")
 _KEYS = {"name", "model", "behaviour", "facing", "humanoid", "visemes", "gaze", "clips"}
+_GAZE_ROLES = ("head", "left_eye", "right_eye")
+_MAX_VISEME_WEIGHT = 10.0
+"""Viseme → morph weights lie in ``[-10, 10]`` (usually 0 to 1)."""
 
 
-def read_character_file(path: Path) -> dict[str, Any]:
+def _parse_toml(text: str, path: Path, limits: Limits) -> dict[str, Any]:
+    """Parse TOML, turning deep nesting into :class:`InputLimitError` (never RecursionError)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CharacterError(f"{path}: invalid TOML: {exc}") from None
+    except RecursionError:
+        data = None
+    if data is None:
+        raise InputLimitError(
+            f"{path}: the character file nests deeper than the limit max_toml_depth="
+            f"{limits.max_toml_depth}; " + Limits.how_to_raise("max_toml_depth")
+        )
+    check_depth(data, limits.max_toml_depth, path, what="character file", limit="max_toml_depth")
+    return data
+
+
+def read_character_file(path: Path, *, limits: Limits | None = None) -> dict[str, Any]:
     """Parse and validate a ``character.toml``; return its settings (see the module notes).
 
     Raises
     ------
     CharacterFileError
-        The file cannot be read.
+        The file cannot be read, or is not UTF-8 text.
     CharacterError
         TOML syntax error, or a key has a wrong type or value (the message names the key).
+    InputLimitError
+        The file is larger or nests deeper than the limits.
+    OutsideFolderError
+        ``model``, ``behaviour`` or a clip names a file outside the character's folder.
     """
+    lim = limits if limits is not None else current_limits()
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CharacterFileError(f"{path}: cannot read: {exc.strerror}") from exc
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CharacterError(f"{path}: invalid TOML: {exc}") from exc
+        text = read_text(path, "max_text_mb", what="character file", limits=lim)
+    except InputLimitError:
+        raise
+    except InputFileError as exc:
+        raise CharacterFileError(str(exc)) from exc
+    check_containers(text, path, what="character file", limits=lim)
+    data = _parse_toml(text, path, lim)
     base = path.parent
 
     def fail(key: str, msg: str) -> CharacterError:
         return CharacterError(f"{path}: {key}: {msg}")
 
+    def inside(key: str, value: str) -> Path:
+        target = base / value
+        try:
+            confine(target, base, limits=lim)
+        except OutsideFolderError:
+            raise OutsideFolderError(
+                f"{path}: {key}: '{value[:200]}' is outside the character's folder {base}; "
+                + Limits.how_to_raise("allow_outside_files")
+            ) from None
+        return target
+
+    def table(key: str, value: Any) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise fail(key, f"must be a table, not {describe(value)}")
+        return value
+
     unknown = sorted(set(data) - _KEYS)
     if unknown:
-        raise fail(unknown[0], f"unknown key (known: {', '.join(sorted(_KEYS))})")
+        raise fail(unknown[0][:80], f"unknown key (known: {', '.join(sorted(_KEYS))})")
     model = data.get("model")
     if not isinstance(model, str) or not model:
         raise fail("model", "required: the model file (.glb, .gltf or .vrm)")
-    out: dict[str, Any] = {"character_dir": base, "model": base / model}
+    out: dict[str, Any] = {"character_dir": base, "model": inside("model", model)}
     if "name" in data and not isinstance(data["name"], str):
         raise fail("name", "must be a string")
     out["name"] = data.get("name")
     behaviour = data.get("behaviour")
     if behaviour is not None and not isinstance(behaviour, str):
         raise fail("behaviour", "must be a file name")
-    out["behaviour"] = base / behaviour if behaviour else None
+    out["behaviour"] = inside("behaviour", behaviour) if behaviour else None
     facing = data.get("facing", "+z")
     if facing not in ("+z", "-z"):
-        raise fail("facing", f'must be "+z" or "-z", not {facing!r}')
+        shown = repr(facing[:20]) if isinstance(facing, str) else describe(facing)
+        raise fail("facing", f'must be "+z" or "-z", not {shown}')
     out["facing"] = facing
-    humanoid = data.get("humanoid", {})
-    if not isinstance(humanoid, dict):
-        raise fail("humanoid", 'must be a table of bone = "joint name"')
+    humanoid = table("humanoid", data.get("humanoid", {}))
     for bone, joint in humanoid.items():
         if bone not in HUMANOID_BONES:
-            raise fail(f"humanoid.{bone}", "not a VRM humanoid bone name")
+            raise fail(f"humanoid.{bone[:80]}", "not a VRM humanoid bone name")
         if not isinstance(joint, str):
             raise fail(f"humanoid.{bone}", "must be a joint name (string)")
     out["humanoid"] = dict(humanoid)
+    out["visemes"] = _visemes(table("visemes", data.get("visemes", {})), fail)
+    gaze = table("gaze", data.get("gaze", {}))
+    for role, joint in gaze.items():
+        if role not in _GAZE_ROLES:
+            raise fail(f"gaze.{role[:80]}", f"not a gaze role ({', '.join(_GAZE_ROLES)})")
+        if not isinstance(joint, str):
+            raise fail(f"gaze.{role}", "must be a joint or bone name (string)")
+    out["gaze"] = dict(gaze)
+    clips = table("clips", data.get("clips", {}))
+    files: dict[str, str] = {}
+    for name, src in clips.items():
+        if not isinstance(src, str) or not src:
+            raise fail(f"clips.{name[:80]}", "must be a clip file name")
+        file_part = src if (base / src).exists() or "#" not in src else src.rsplit("#", 1)[0]
+        inside(f"clips.{name[:80]}", file_part)
+        files[name] = str(base / src)
+    out["clips"] = files
+    return out
+
+
+def _visemes(
+    spec: dict[str, Any], fail: Callable[[str, str], CharacterError]
+) -> dict[str, dict[str, float]]:
     visemes: dict[str, dict[str, float]] = {}
-    for vis, target in (data.get("visemes") or {}).items():
-        key = f"visemes.{vis}"
+    for vis, target in spec.items():
+        key = f"visemes.{vis[:80]}"
         if vis not in VISEMES:
             raise fail(key, f"not an Oculus viseme ({' '.join(VISEMES)})")
         if isinstance(target, str):
             visemes[vis] = {target: 1.0}
-        elif isinstance(target, dict) and all(isinstance(v, int | float) for v in target.values()):
-            visemes[vis] = {str(k): float(v) for k, v in target.items()}
-        else:
+            continue
+        if not isinstance(target, dict):
             raise fail(key, "must be a morph name or a table of morph name = weight")
-    out["visemes"] = visemes
-    gaze = data.get("gaze", {})
-    if not isinstance(gaze, dict) or not all(isinstance(v, str) for v in gaze.values()):
-        raise fail("gaze", "must be a table of role = joint name")
-    out["gaze"] = dict(gaze)
-    clips = data.get("clips", {})
-    if not isinstance(clips, dict) or not all(isinstance(v, str) for v in clips.values()):
-        raise fail("clips", "must be a table of clip name = file")
-    out["clips"] = {k: str(base / v) for k, v in clips.items()}
-    return out
+        weights: dict[str, float] = {}
+        for morph, weight in target.items():
+            if isinstance(weight, bool) or not isinstance(weight, int | float):
+                raise fail(
+                    f"{key}.{morph[:80]}", f"must be a weight (number), not {describe(weight)}"
+                )
+            if not math.isfinite(weight) or abs(weight) > _MAX_VISEME_WEIGHT:
+                raise fail(
+                    f"{key}.{morph[:80]}",
+                    f"weight {float(weight):g} is not a number from -10 to 10",
+                )
+            weights[morph] = float(weight)
+        visemes[vis] = weights
+    return visemes
 
 
 def _find_model(folder: Path) -> Path:
@@ -139,22 +216,31 @@ def load_character(path: Path | str) -> Character:
     A folder without ``character.toml`` uses its first model file (sorted by name).  The
     settings of ``character.toml`` are validated (errors name the key) and applied: an
     explicit ``[humanoid]`` table replaces the model's map, ``facing = "-z"`` turns the model,
-    and the rest lands in ``Character.settings``.
+    and the rest lands in ``Character.settings``.  Visemes mapped to morphs the model lacks
+    are reported in ``Character.warnings``.
+
+    Raises
+    ------
+    WozError
+        :class:`CharacterError` and the errors of :func:`read_character_file` and
+        :func:`~woz_app.character.gltf.load_model`.
     """
     p = Path(path)
     settings: dict[str, Any] = {}
+    toml: Path | None = None
     if p.is_dir():
-        toml = p / CHARACTER_FILE
-        if toml.is_file():
-            settings = read_character_file(toml)
-            model = settings["model"]
+        candidate = p / CHARACTER_FILE
+        if candidate.is_file():
+            toml = candidate
         else:
             model = _find_model(p)
     elif p.name == CHARACTER_FILE or p.suffix.lower() == ".toml":
-        settings = read_character_file(p)
-        model = settings["model"]
+        toml = p
     else:
         model = p
+    if toml is not None:
+        settings = read_character_file(toml)
+        model = settings["model"]
     character = load_model(model)
     if not settings:
         return character
@@ -165,7 +251,7 @@ def load_character(path: Path | str) -> Character:
         for bone, joint in settings["humanoid"].items():
             node = skel.index.get(joint)
             if node is None:
-                raise CharacterError(f"{model}: humanoid.{bone}: no joint named {joint!r}")
+                raise CharacterError(f"{model}: humanoid.{bone}: no joint named {joint[:80]!r}")
             humanoid[bone] = node
     root = skel.root_matrix
     if settings["facing"] == "-z":
@@ -174,7 +260,15 @@ def load_character(path: Path | str) -> Character:
         character.skeleton = _rebuilt(skel, humanoid, root)
     for role, joint in settings["gaze"].items():
         if character.skeleton.node(joint) is None:
-            raise CharacterError(f"{model}: gaze.{role}: no joint or bone named {joint!r}")
+            raise CharacterError(f"{model}: gaze.{role}: no joint or bone named {joint[:80]!r}")
+    known = set(character.morph_names)
+    for vis, targets in settings["visemes"].items():
+        for morph in targets:
+            if morph not in known:
+                character.warnings.append(
+                    f"{toml}: visemes.{vis}: the model has no morph or expression named "
+                    f"{morph[:80]!r}; it has no effect"
+                )
     if settings["name"]:
         character.name = settings["name"]
     character.settings = settings

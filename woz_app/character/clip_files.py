@@ -172,8 +172,8 @@ def character_clips_all(character: Character) -> tuple[dict[str, ClipData], list
 
     Own animations are converted with ``joints="all"`` (every animated node, so they replay
     exactly on this skeleton); ``character.toml`` clips are loaded with :func:`load_clip` and
-    fitted to this skeleton.  A clip file that fails to load is reported, not raised, so one
-    bad file does not empty a clip list.
+    fitted to this skeleton.  A clip file or animation that fails to load is reported, not
+    raised, so one bad clip does not empty a clip list.
 
     Returns
     -------
@@ -183,7 +183,10 @@ def character_clips_all(character: Character) -> tuple[dict[str, ClipData], list
     clips: dict[str, ClipData] = {}
     problems: list[str] = []
     for anim in character.animations:
-        clips[anim.name] = animation_clip(character, anim, joints="all")
+        try:
+            clips[anim.name] = animation_clip(character, anim, joints="all")
+        except WozError as exc:  # e.g. resampling it would pass max_clip_keys
+            problems.append(f"animation '{anim.name}': {exc}")
     files = character.settings.get("clips", {}) if isinstance(character.settings, dict) else {}
     for name, src in dict(files).items():
         try:

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from woz_app.character import vrm
-from woz_app.character.container import GltfDocument
+from woz_app.character.container import GltfDocument, describe
 from woz_app.character.errors import CharacterError
 from woz_app.character.gltf_mesh import read_meshes
 from woz_app.character.humanoid import guess_humanoid
@@ -37,7 +37,8 @@ from woz_app.character.model import (
     Texture,
 )
 from woz_app.character.quat import FloatArray, IntArray, decompose_matrix
-from woz_app.character.skeleton import Skeleton
+from woz_app.character.skeleton import Skeleton, node_depths
+from woz_app.errors import InputLimitError, WozError
 
 __all__ = ["load_model"]
 
@@ -50,17 +51,26 @@ VRM0_ROOT = np.diag([-1.0, 1.0, -1.0, 1.0])
 def load_model(path: Path | str) -> Character:
     """Load a ``.gltf``, ``.glb``, ``.vrm`` (1.0 or 0.x) or ``.vrma`` file.
 
+    Every number is validated (finite, within ``max_coordinate``; times within
+    ``max_duration_s``; rotations unit quaternions, normalised when slightly off) and every
+    count checked against :mod:`woz_app.limits` before anything is allocated.
+
     Raises
     ------
     CharacterError
         The file is not valid glTF 2.0 / VRM (message names the file and what is wrong).
     CharacterFileError
         The file or a buffer/image it refers to cannot be read.
+    InputLimitError
+        A size, count, depth or magnitude is beyond its limit (the message says how to raise
+        it).
+    OutsideFolderError
+        A buffer or image URI names a file outside the model's folder.
     """
     doc = GltfDocument(Path(path))
     try:
         return _load(doc)
-    except CharacterError:
+    except WozError:
         raise
     except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as exc:
         # JSON of the wrong shape somewhere no check names it: still a clear, non-crash error
@@ -91,16 +101,20 @@ def _load(doc: GltfDocument) -> Character:
         humanoid = vrm.humanoid_vrma(doc, len(names), warnings)
     else:
         humanoid = _guess(names, parents, joint_order)
-    skeleton = Skeleton(
-        names,
-        parents,
-        trs[0],
-        trs[1],
-        trs[2],
-        joints=joint_order,
-        humanoid=humanoid,
-        root_matrix=VRM0_ROOT if fmt == "vrm0" else None,
-    )
+    try:
+        skeleton = Skeleton(
+            names,
+            parents,
+            trs[0],
+            trs[1],
+            trs[2],
+            joints=joint_order,
+            humanoid=humanoid,
+            root_matrix=VRM0_ROOT if fmt == "vrm0" else None,
+            limits=doc.limits,
+        )
+    except (CharacterError, InputLimitError) as exc:
+        raise type(exc)(f"{doc.path}: {exc}") from None
     materials = _materials(doc, warnings)
     meshes = read_meshes(doc, names, skins, [m.texcoord for m in materials], warnings)
     animations = _animations(doc, len(names), warnings)
@@ -135,50 +149,60 @@ def _nodes(doc: GltfDocument) -> tuple[list[str], IntArray, tuple[FloatArray, ..
     names: list[str] = []
     used: set[str] = set()
     for i, node in enumerate(nodes):
-        base = str(node.get("name") or f"node_{i}")
-        name = base if base not in used else f"{base}_{i}"
+        where = f"nodes[{i}]"
+        raw_name = node.get("name")
+        name = raw_name if isinstance(raw_name, str) and raw_name else f"node_{i}"
+        while name in used:
+            name = f"{name}_{i}"
         used.add(name)
         names.append(name)
-        for c in node.get("children", []) or []:
-            if not isinstance(c, int) or not 0 <= c < n:
-                raise CharacterError(
-                    f"{doc.path}: nodes[{i}].children refers to node {c}, but there are {n}"
-                )
+        children = node.get("children", []) or []
+        if not isinstance(children, list):
+            raise doc.error(f"{where}.children must be an array of node indices")
+        for c in children:
+            if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < n:
+                shown = c if isinstance(c, int) else describe(c)
+                raise doc.error(f"{where}.children refers to node {shown}, but there are {n}")
             if parents[c] >= 0:
-                raise CharacterError(f"{doc.path}: node {c} has two parents")
+                raise doc.error(f"node {c} has two parents")
             parents[c] = i
-        try:
-            if "matrix" in node:
-                m = np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T
-                t[i], r[i], s[i] = decompose_matrix(m)
-            else:
-                t[i] = np.asarray(node.get("translation", [0, 0, 0]), dtype=np.float64)
-                r[i] = np.asarray(node.get("rotation", [0, 0, 0, 1]), dtype=np.float64)
-                s[i] = np.asarray(node.get("scale", [1, 1, 1]), dtype=np.float64)
-        except (ValueError, TypeError) as exc:
-            raise CharacterError(f"{doc.path}: nodes[{i}] has a malformed transform") from exc
+        if "matrix" in node:
+            m = np.asarray(doc.numbers(node["matrix"], f"{where}.matrix", 16)).reshape(4, 4).T
+            t[i], r[i], s[i] = decompose_matrix(m)
+            continue
+        if "translation" in node:
+            t[i] = doc.numbers(node["translation"], f"{where}.translation", 3)
+        if "rotation" in node:
+            q = np.asarray(doc.numbers(node["rotation"], f"{where}.rotation", 4))
+            r[i] = doc.unit_quaternions(q, f"{where}.rotation")
+        if "scale" in node:
+            s[i] = doc.numbers(node["scale"], f"{where}.scale", 3)
     return names, parents, (t, r, s)
 
 
 def _guess(names: list[str], parents: IntArray, joints: list[int]) -> dict[str, int]:
-    """Guess the humanoid of a plain glTF rig from its joint names (hierarchy order)."""
-    pool = set(joints or range(len(names)))
-    depth = np.zeros(len(names), dtype=np.intp)
-    for i in range(len(names)):
-        j, d = int(parents[i]), 0
-        while j >= 0 and d <= len(names):
-            j, d = int(parents[j]), d + 1
-        depth[i] = d
-    order = sorted(pool, key=lambda i: (int(depth[i]), i))
-    pos = {node: k for k, node in enumerate(order)}
-    sub_parents = []
-    for node in order:
+    """Guess the humanoid of a plain glTF rig from its joint names (hierarchy order).
+
+    Linear in the number of nodes: one pass for the depths, one over the nodes in depth order
+    for each joint's nearest joint ancestor.
+    """
+    n = len(names)
+    pool = np.zeros(n, dtype=bool)
+    pool[list(joints) if joints else slice(None)] = True
+    depth = node_depths(parents)
+    by_depth = np.argsort(depth, kind="stable")  # parents before children, then node order
+    order = [int(i) for i in by_depth if pool[i]]
+    pos = np.full(n, -1, dtype=np.intp)
+    pos[order] = np.arange(len(order))
+    # nearest ancestor in the pool, filled parents-first
+    nearest = np.full(n, -1, dtype=np.intp)
+    for node in by_depth:
         p = int(parents[node])
-        while p >= 0 and p not in pos:
-            p = int(parents[p])
-        sub_parents.append(pos[p] if p >= 0 else -1)
+        if p >= 0:
+            nearest[node] = p if pool[p] else nearest[p]
+    sub_parents = [int(pos[nearest[node]]) if nearest[node] >= 0 else -1 for node in order]
     found = guess_humanoid([names[i] for i in order], sub_parents)
-    index = {n: i for i, n in enumerate(names)}
+    index = {name: i for i, name in enumerate(names)}
     return {bone: index[joint] for bone, joint in found.items()}
 
 
@@ -187,27 +211,34 @@ def _skins(doc: GltfDocument, n_nodes: int) -> tuple[list[Skin], list[int]]:
     skins: list[Skin] = []
     order: list[int] = []
     seen: set[int] = set()
+    total = 0
     for si, skin in enumerate(doc.items("skins")):
+        where = f"skins[{si}]"
         joints = skin.get("joints", [])
         if not isinstance(joints, list) or not joints:
-            raise CharacterError(f"{doc.path}: skins[{si}].joints is missing or empty")
+            raise doc.error(f"{where}.joints is missing or empty")
+        total += len(joints)  # each joint of each skin gets a 4×4 matrix
+        if total > doc.limits.max_nodes:
+            raise doc.limit_error(
+                f"{where}: the skins list {total} joints or more in all", "max_nodes"
+            )
         for j in joints:
-            if not isinstance(j, int) or not 0 <= j < n_nodes:
-                raise CharacterError(
-                    f"{doc.path}: skins[{si}].joints refers to node {j}, but there are {n_nodes}"
-                )
+            if isinstance(j, bool) or not isinstance(j, int) or not 0 <= j < n_nodes:
+                shown = j if isinstance(j, int) else describe(j)
+                raise doc.error(f"{where}.joints refers to node {shown}, but there are {n_nodes}")
+        if "skeleton" in skin:
+            doc.item("nodes", skin["skeleton"], f"{where}.skeleton")
         if "inverseBindMatrices" in skin:
-            ibm = doc.accessor(skin["inverseBindMatrices"], f"skins[{si}].inverseBindMatrices")
+            ibm = doc.accessor(skin["inverseBindMatrices"], f"{where}.inverseBindMatrices")
             if ibm.shape[1] != 16 or ibm.shape[0] < len(joints):
-                raise CharacterError(
-                    f"{doc.path}: skins[{si}].inverseBindMatrices must be {len(joints)} MAT4"
-                )
+                raise doc.error(f"{where}.inverseBindMatrices must be {len(joints)} MAT4")
             mats = ibm[: len(joints)].astype(np.float64).reshape(-1, 4, 4).transpose(0, 2, 1)
         else:
             mats = np.tile(np.eye(4), (len(joints), 1, 1))
+        raw_name = skin.get("name")
         skins.append(
             Skin(
-                str(skin.get("name") or f"skin_{si}"),
+                raw_name if isinstance(raw_name, str) and raw_name else f"skin_{si}",
                 np.asarray(joints, dtype=np.intp),
                 np.ascontiguousarray(mats),
             )
@@ -220,6 +251,15 @@ def _skins(doc: GltfDocument, n_nodes: int) -> tuple[list[Skin], list[int]]:
 
 
 # ---------------------------------------------------------------------- materials
+def _object(doc: GltfDocument, value: Any, where: str) -> dict[str, Any]:
+    """``value`` if it is a JSON object, ``{}`` if absent; anything else is an error."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise doc.error(f"{where} must be an object, not {describe(value)}")
+    return value
+
+
 def _materials(doc: GltfDocument, warnings: list[str]) -> list[Material]:
     out: list[Material] = []
     textures = doc.items("textures")
@@ -229,7 +269,7 @@ def _materials(doc: GltfDocument, warnings: list[str]) -> list[Material]:
         if not isinstance(ref, dict) or not isinstance(ref.get("index"), int):
             return None, 0
         ti = int(ref["index"])
-        coord = int(ref.get("texCoord", 0))
+        coord = doc.integer(ref.get("texCoord", 0), f"{where}.texCoord", maximum=31)
         if ti in cache:
             return cache[ti], coord
         if not 0 <= ti < len(textures):
@@ -238,103 +278,158 @@ def _materials(doc: GltfDocument, warnings: list[str]) -> list[Material]:
             return None, coord
         src = textures[ti].get("source")
         if not isinstance(src, int):
+            exts = textures[ti].get("extensions")
             src = next(
                 (
                     e.get("source")
-                    for e in (textures[ti].get("extensions") or {}).values()
+                    for e in (exts.values() if isinstance(exts, dict) else ())
                     if isinstance(e, dict) and isinstance(e.get("source"), int)
                 ),
                 None,
             )
         tex = None
-        if isinstance(src, int):
+        if isinstance(src, int) and not isinstance(src, bool):
             try:
                 data, mime = doc.image_bytes(src)
+                image_name = doc.items("images")[src].get("name")
                 tex = Texture(
-                    str(doc.items("images")[src].get("name") or f"image_{src}"), data, mime
+                    image_name if isinstance(image_name, str) and image_name else f"image_{src}",
+                    data,
+                    mime,
                 )
-            except CharacterError as exc:
+            except CharacterError as exc:  # a missing or broken image: drawn untextured
                 warnings.append(f"texture {ti} not loaded: {exc}")
         cache[ti] = tex
         return tex, coord
 
     for mi, mat in enumerate(doc.items("materials")):
-        pbr = mat.get("pbrMetallicRoughness") or {}
-        tex, coord = texture(pbr.get("baseColorTexture"), f"materials[{mi}]")
-        factor = [float(x) for x in (pbr.get("baseColorFactor") or [1, 1, 1, 1])][:4]
-        emissive = [float(x) for x in (mat.get("emissiveFactor") or [0, 0, 0])][:3]
-        mode = str(mat.get("alphaMode", "OPAQUE")).upper()
-        if mode not in ("OPAQUE", "MASK", "BLEND"):
-            warnings.append(f"materials[{mi}].alphaMode {mode!r} unknown; using OPAQUE")
+        where = f"materials[{mi}]"
+        pbr = _object(doc, mat.get("pbrMetallicRoughness"), f"{where}.pbrMetallicRoughness")
+        tex, coord = texture(pbr.get("baseColorTexture"), where)
+        factor = doc.numbers(
+            pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0]), f"{where}.baseColorFactor"
+        )
+        emissive = doc.numbers(
+            mat.get("emissiveFactor", [0.0, 0.0, 0.0]), f"{where}.emissiveFactor"
+        )
+        if len(factor) < 4 or len(emissive) < 3:
+            raise doc.error(f"{where}: baseColorFactor needs 4 numbers, emissiveFactor 3")
+        mode = mat.get("alphaMode", "OPAQUE")
+        if not isinstance(mode, str) or mode.upper() not in ("OPAQUE", "MASK", "BLEND"):
+            shown = repr(mode[:20]) if isinstance(mode, str) else describe(mode)
+            warnings.append(f"{where}.alphaMode {shown} unknown; using OPAQUE")
             mode = "OPAQUE"
+        raw_name = mat.get("name")
         out.append(
             Material(
-                name=str(mat.get("name") or f"material_{mi}"),
+                name=raw_name if isinstance(raw_name, str) and raw_name else f"material_{mi}",
                 base_color_factor=(factor[0], factor[1], factor[2], factor[3]),
                 base_color_texture=tex,
                 texcoord=coord,
-                metallic_factor=float(pbr.get("metallicFactor", 1.0)),
-                roughness_factor=float(pbr.get("roughnessFactor", 1.0)),
+                metallic_factor=doc.number(
+                    pbr.get("metallicFactor", 1.0), f"{where}.metallicFactor"
+                ),
+                roughness_factor=doc.number(
+                    pbr.get("roughnessFactor", 1.0), f"{where}.roughnessFactor"
+                ),
                 emissive_factor=(emissive[0], emissive[1], emissive[2]),
-                alpha_mode=mode,
-                alpha_cutoff=float(mat.get("alphaCutoff", 0.5)),
-                double_sided=bool(mat.get("doubleSided", False)),
-                unlit="KHR_materials_unlit" in (mat.get("extensions") or {}),
+                alpha_mode=mode.upper(),
+                alpha_cutoff=doc.number(mat.get("alphaCutoff", 0.5), f"{where}.alphaCutoff"),
+                double_sided=mat.get("doubleSided", False) is True,
+                unlit="KHR_materials_unlit"
+                in _object(doc, mat.get("extensions"), f"{where}.extensions"),
             )
         )
     return out
 
 
 # ---------------------------------------------------------------------- animations
+_WIDTHS = {"translation": 3, "rotation": 4, "scale": 3}
+"""Values per key of each node path (``weights``: one per morph target)."""
+
+
 def _animations(doc: GltfDocument, n_nodes: int, warnings: list[str]) -> list[Animation]:
     out: list[Animation] = []
     used: set[str] = set()
+    lim = doc.limits
     for ai, anim in enumerate(doc.items("animations")):
-        base = str(anim.get("name") or f"animation_{ai}")
-        name = base if base not in used else f"{base}_{ai}"
+        raw_name = anim.get("name")
+        base = raw_name if isinstance(raw_name, str) and raw_name else f"animation_{ai}"
+        name = base
+        while name in used:
+            name = f"{name}_{ai}"
         used.add(name)
         samplers = anim.get("samplers", []) or []
+        channel_specs = anim.get("channels", []) or []
+        for key, arr in (("samplers", samplers), ("channels", channel_specs)):
+            if not isinstance(arr, list) or not all(isinstance(x, dict) for x in arr):
+                raise doc.error(f"animations[{ai}].{key} must be an array of objects")
+            if len(arr) > lim.max_nodes:
+                raise doc.limit_error(f"animations[{ai}].{key} has {len(arr)} entries", "max_nodes")
         channels: list[AnimationChannel] = []
-        for ci, ch in enumerate(anim.get("channels", []) or []):
+        keys = 0
+        for ci, ch in enumerate(channel_specs):
             where = f"animations[{ai}].channels[{ci}]"
-            target = ch.get("target") or {}
+            target = _object(doc, ch.get("target"), f"{where}.target")
             node = target.get("node")
             path = target.get("path")
             if node is None:
                 continue
-            if not isinstance(node, int) or not 0 <= node < n_nodes:
-                raise CharacterError(
-                    f"{doc.path}: {where} targets node {node}, but there are {n_nodes}"
-                )
+            if isinstance(node, bool) or not isinstance(node, int) or not 0 <= node < n_nodes:
+                shown = node if isinstance(node, int) else describe(node)
+                raise doc.error(f"{where} targets node {shown}, but there are {n_nodes}")
             if path not in ("translation", "rotation", "scale", "weights"):
-                warnings.append(f"{where}: path {path!r} not supported; ignored")
+                shown = repr(path[:40]) if isinstance(path, str) else describe(path)
+                warnings.append(f"{where}: path {shown} not supported; ignored")
                 continue
             si = ch.get("sampler")
-            if not isinstance(si, int) or not 0 <= si < len(samplers):
-                raise CharacterError(f"{doc.path}: {where}.sampler {si} out of range")
+            if isinstance(si, bool) or not isinstance(si, int) or not 0 <= si < len(samplers):
+                raise doc.error(f"{where}.sampler is out of range (there are {len(samplers)})")
             sampler = samplers[si]
-            interp = str(sampler.get("interpolation", "LINEAR")).upper()
-            if interp not in ("LINEAR", "STEP", "CUBICSPLINE"):
-                raise CharacterError(f"{doc.path}: {where}: interpolation {interp!r} unknown")
-            times = doc.accessor(sampler.get("input"), where + " input").reshape(-1)
-            times = times.astype(np.float64)
-            values = doc.accessor(sampler.get("output"), where + " output").astype(np.float64)
-            k = times.size
+            interp = sampler.get("interpolation", "LINEAR")
+            if not isinstance(interp, str) or interp.upper() not in (
+                "LINEAR",
+                "STEP",
+                "CUBICSPLINE",
+            ):
+                raise doc.error(f"{where}: interpolation unknown (LINEAR, STEP or CUBICSPLINE)")
+            interp = interp.upper()
+            per = 3 if interp == "CUBICSPLINE" else 1
+            k = doc.accessor_count(sampler.get("input"), where + " input")
+            keys += k
+            if keys > lim.max_clip_keys:
+                raise doc.limit_error(f"animations[{ai}] has {keys} keys or more", "max_clip_keys")
+            times = doc.accessor(sampler.get("input"), where + " input", bound="max_duration_s")
+            if times.shape[1] != 1:
+                raise doc.error(f"{where}: the input accessor must be SCALAR times")
+            times = times.reshape(-1).astype(np.float64)
             if k == 0:
                 continue
-            if np.any(np.diff(times) < 0):
-                raise CharacterError(f"{doc.path}: {where}: input times decrease")
-            per_key = values.size // (k * (3 if interp == "CUBICSPLINE" else 1))
-            if per_key == 0 or values.size != per_key * k * (3 if interp == "CUBICSPLINE" else 1):
-                raise CharacterError(
-                    f"{doc.path}: {where}: output has {values.size} values, "
-                    f"which does not fit {k} keys"
+            if float(times.max()) > lim.max_duration_s:
+                raise doc.limit_error(
+                    f"{where} input has the time {float(times.max()):g} s", "max_duration_s"
                 )
-            vals = (
-                values.reshape(k, 3, per_key)
-                if interp == "CUBICSPLINE"
-                else values.reshape(k, per_key)
-            )
+            if np.any(np.diff(times) < 0):
+                raise doc.error(f"{where}: input times decrease")
+            out_count = doc.accessor_count(sampler.get("output"), where + " output")
+            if out_count % (k * per):
+                raise doc.error(
+                    f"{where}: the output has {out_count} elements, which does not fit {k} keys"
+                )
+            values = doc.accessor(sampler.get("output"), where + " output").astype(np.float64)
+            per_key = values.size // (k * per)
+            want = _WIDTHS.get(str(path))
+            if per_key == 0 or (want is not None and per_key != want):
+                raise doc.error(
+                    f"{where}: output has {values.size} values, which does not fit {k} keys "
+                    f"of {path}"
+                )
+            vals = values.reshape(k, 3, per_key) if per > 1 else values.reshape(k, per_key)
+            if path == "rotation":
+                if per > 1:
+                    vals[:, 1] = doc.unit_quaternions(vals[:, 1], where + " output")
+                else:
+                    vals = doc.unit_quaternions(vals, where + " output")
             channels.append(AnimationChannel(node, str(path), times, vals, interp))
         duration = max((float(c.times[-1]) for c in channels), default=0.0)
         out.append(Animation(name, tuple(channels), duration))

@@ -48,10 +48,15 @@ from woz_app.character.quat import (
     rotation_of,
 )
 from woz_app.character.retarget import heading_split, make_continuous, quat_rotate
+from woz_app.errors import InputLimitError
+from woz_app.limits import Limits, current_limits
 from woz_app.motion.clip import ClipData, Interpolation, Track
 from woz_app.motion.errors import ClipError
 
 __all__ = ["animation_clip", "character_clips", "sample_channel_at"]
+
+_BLOCK = 65_536
+"""Samples per block where resampling builds a matrix per sample."""
 
 _INTERP = {
     "STEP": Interpolation.STEP,
@@ -95,6 +100,8 @@ def animation_clip(
     ------
     ClipError
         Unknown animation name or option.
+    InputLimitError
+        Resampling would make more than ``max_clip_keys`` keys (all tracks together).
     """
     anim = character.animation(animation) if isinstance(animation, str) else animation
     if anim is None:
@@ -102,8 +109,8 @@ def animation_clip(
         raise ClipError(f"{character.path}: no animation '{animation}' (known: {known})")
     if joints not in ("humanoid", "all"):
         raise ClipError(f"joints must be 'humanoid' or 'all', got '{joints}'")
-    if not rate > 0:
-        raise ClipError(f"resampling rate must be positive, got {rate}")
+    if not (rate > 0 and np.isfinite(rate)):
+        raise ClipError(f"resampling rate must be a positive number, got {rate}")
     return _Converter(character, anim, joints, humanoid, rate).run(name or anim.name)
 
 
@@ -119,6 +126,8 @@ class _Converter:
         self.character = character
         self.anim = anim
         self.rate = rate
+        self.limits = current_limits()
+        self.resampled_keys = 0
         skel = character.skeleton
         self.parents = [int(p) for p in skel.parents]
         self.rest_rot = skel.rest.rotations
@@ -211,10 +220,26 @@ class _Converter:
             q = quat_mul(q, local)
         return quat_normalize(quat_mul(q, quat_conj(self.g[node])))
 
-    def _grid(self, channels: Sequence[AnimationChannel]) -> tuple[FloatArray, Interpolation]:
+    def _grid(
+        self, channels: Sequence[AnimationChannel], tracks: int = 1
+    ) -> tuple[FloatArray, Interpolation]:
+        """Resampling times for ``channels`` (keys ∪ a ``rate`` grid) for ``tracks`` tracks.
+
+        The keys this makes (``tracks`` × times) count against ``max_clip_keys`` before
+        anything is allocated.
+        """
         keys = np.concatenate([c.times for c in channels])
         end = max(self.anim.duration, float(keys.max()))
         n = int(np.ceil(end * self.rate - 1e-9)) + 1
+        # resampling is where a short file could ask for many keys: count them first
+        self.resampled_keys += (n + keys.size) * tracks
+        if self.resampled_keys > self.limits.max_clip_keys:
+            raise InputLimitError(
+                f"{self.character.path}: animation '{self.anim.name}' resampled at "
+                f"{self.rate:g} Hz needs {self.resampled_keys} keys or more, more than the limit "
+                f"max_clip_keys={self.limits.max_clip_keys}; "
+                + Limits.how_to_raise("max_clip_keys")
+            )
         grid = np.linspace(0.0, end, max(n, 1)) if end > 0 else np.zeros(1)
         times = np.unique(np.concatenate([keys, grid]))
         steps = all(c.interpolation == "STEP" for c in channels)
@@ -260,7 +285,7 @@ class _Converter:
             times, interp = r_ch.times, _INTERP[r_ch.interpolation]
         else:
             chans = [c for c in (r_ch, t_ch, *others) if c is not None]
-            times, interp = self._grid(chans)
+            times, interp = self._grid(chans, tracks=3)  # root position, heading, hips
         keep = _unique_last(times)
         times = times[keep]
         total = self._delta(node, None, path, times)
@@ -296,13 +321,18 @@ class _Converter:
             p = self.parents[p]
         chain.reverse()
         skel = self.character.skeleton
-        mats = np.broadcast_to(self._root_matrix(), (times.size, 4, 4)).copy()
-        for n in chain:
-            t = self._sample_or(n, "translation", times, skel.rest.translations[n])
-            r = self._sample_or(n, "rotation", times, skel.rest.rotations[n])
-            s = self._sample_or(n, "scale", times, skel.rest.scales[n])
-            mats = mats @ compose_trs(t, quat_normalize(r), s)
-        return np.asarray(mats[:, :3, 3], dtype=np.float64)
+        out = np.empty((times.size, 3))
+        # in blocks: a (n, 4, 4) matrix stack per chain node would be 128 bytes a sample
+        for start in range(0, times.size, _BLOCK):
+            block = times[start : start + _BLOCK]
+            mats = np.broadcast_to(self._root_matrix(), (block.size, 4, 4)).copy()
+            for n in chain:
+                t = self._sample_or(n, "translation", block, skel.rest.translations[n])
+                r = self._sample_or(n, "rotation", block, skel.rest.rotations[n])
+                s = self._sample_or(n, "scale", block, skel.rest.scales[n])
+                mats = mats @ compose_trs(t, quat_normalize(r), s)
+            out[start : start + block.size] = mats[:, :3, 3]
+        return out
 
     def _sample_or(self, node: int, path: str, times: FloatArray, rest: FloatArray) -> FloatArray:
         ch = self.by_path.get(path, {}).get(node)

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from woz_app.character.container import GltfDocument
+from woz_app.character.container import GltfDocument, describe
 from woz_app.character.errors import CharacterError
 from woz_app.character.model import MeshNode, MorphTarget, Primitive, Skin
 
@@ -29,17 +29,21 @@ def scene_nodes(doc: GltfDocument, n: int) -> set[int]:
     if not scenes:
         return set(range(n))
     scene = doc.item("scenes", idx, "'scene'")
+    roots = scene.get("nodes", []) or []
+    if not isinstance(roots, list):
+        raise doc.error(f"scenes[{idx}].nodes must be an array of node indices")
     out: set[int] = set()
-    stack = [int(c) for c in scene.get("nodes", []) or []]
+    stack: list[Any] = list(roots)
     nodes = doc.items("nodes")
     while stack:
         k = stack.pop()
-        if not 0 <= k < n:
-            raise CharacterError(f"{doc.path}: scene refers to node {k}, but there are {n}")
+        if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < n:
+            shown = k if isinstance(k, int) else describe(k)
+            raise doc.error(f"scene refers to node {shown}, but there are {n}")
         if k in out:
             continue
         out.add(k)
-        stack.extend(int(c) for c in nodes[k].get("children", []) or [])
+        stack.extend(nodes[k].get("children", []) or [])  # checked by the skeleton reader
     return out
 
 
@@ -74,25 +78,42 @@ def read_meshes(
     nodes = doc.items("nodes")
     in_scene = scene_nodes(doc, len(nodes))
     out: list[MeshNode] = []
+    budget = _VertexBudget(doc)
+    meshes = doc.items("meshes")
+    drawn = sum(
+        len(p) if isinstance(p := meshes[m].get("primitives"), list) else 0
+        for ni, node in enumerate(nodes)
+        if ni in in_scene
+        and isinstance(m := node.get("mesh"), int)
+        and not isinstance(m, bool)
+        and 0 <= m < len(meshes)
+    )
+    if drawn > doc.limits.max_nodes:  # many nodes may show one mesh: count before reading
+        raise doc.limit_error(f"the scene draws {drawn} primitives", "max_nodes")
     for ni, node in enumerate(nodes):
         if "mesh" not in node or ni not in in_scene:
             continue
         mesh_index = node["mesh"]
         mesh = doc.item("meshes", mesh_index, f"nodes[{ni}].mesh")
+        primitives = mesh.get("primitives", []) or []
+        if not isinstance(primitives, list) or not all(isinstance(p, dict) for p in primitives):
+            raise doc.error(f"meshes[{mesh_index}].primitives must be an array of objects")
         skin_index = node.get("skin")
         if skin_index is not None and not (
-            isinstance(skin_index, int) and 0 <= skin_index < len(skins)
+            isinstance(skin_index, int)
+            and not isinstance(skin_index, bool)
+            and 0 <= skin_index < len(skins)
         ):
+            shown = skin_index if isinstance(skin_index, int) else describe(skin_index)
             raise CharacterError(
-                f"{doc.path}: nodes[{ni}].skin refers to skins[{skin_index}], "
-                f"but there are {len(skins)}"
+                f"{doc.path}: nodes[{ni}].skin refers to skins[{shown}], but there are {len(skins)}"
             )
         n_joints = len(skins[skin_index].joints) if skin_index is not None else 0
         prims: list[Primitive] = []
         n_targets = -1
-        for pi, prim in enumerate(mesh.get("primitives", []) or []):
+        for pi, prim in enumerate(primitives):
             where = f"meshes[{mesh_index}].primitives[{pi}]"
-            p = _primitive(doc, prim, where, n_joints, texcoords, warnings)
+            p = _primitive(doc, prim, where, n_joints, texcoords, warnings, budget)
             if p is None:
                 continue
             if n_targets >= 0 and len(p.targets) != n_targets:
@@ -109,12 +130,14 @@ def read_meshes(
         target_names = _target_names(mesh, n_targets)
         weights = np.zeros(n_targets)
         default = node.get("weights", mesh.get("weights"))
-        if isinstance(default, list):
-            vals = np.asarray(default[:n_targets], dtype=np.float64)
+        if default is not None:
+            where = f"nodes[{ni}].weights" if "weights" in node else f"meshes[{mesh_index}].weights"
+            vals = np.asarray(doc.numbers(default, where)[:n_targets], dtype=np.float64)
             weights[: vals.size] = vals
+        mesh_name = mesh.get("name")
         out.append(
             MeshNode(
-                name=str(mesh.get("name") or names[ni]),
+                name=mesh_name if isinstance(mesh_name, str) and mesh_name else names[ni],
                 node=ni,
                 mesh=int(mesh_index),
                 skin=skin_index if skinned else None,
@@ -126,13 +149,23 @@ def read_meshes(
     return out
 
 
+def _extras_names(owner: Any) -> Any:
+    extras = owner.get("extras") if isinstance(owner, dict) else None
+    return extras.get("targetNames") if isinstance(extras, dict) else None
+
+
 def _target_names(mesh: dict[str, Any], n_targets: int) -> tuple[str, ...]:
-    candidates: list[Any] = [(mesh.get("extras") or {}).get("targetNames")]
+    candidates: list[Any] = [_extras_names(mesh)]
     for prim in mesh.get("primitives", []) or []:
-        candidates.append((prim.get("extras") or {}).get("targetNames"))
+        candidates.append(_extras_names(prim))
     for names in candidates:
-        if isinstance(names, list) and len(names) >= n_targets and n_targets:
-            picked = [str(x) for x in names[:n_targets]]
+        if (
+            isinstance(names, list)
+            and len(names) >= n_targets
+            and n_targets
+            and all(isinstance(x, str) for x in names[:n_targets])
+        ):
+            picked = list(names[:n_targets])
             # unique, keeping duplicates apart
             seen: dict[str, int] = {}
             out = []
@@ -163,6 +196,21 @@ def _triangles(mode: int, idx: np.ndarray[Any, Any]) -> np.ndarray[Any, Any] | N
     return None
 
 
+class _VertexBudget:
+    """Counts the vertices of every primitive against ``max_vertices`` before reading them."""
+
+    def __init__(self, doc: GltfDocument) -> None:
+        self.doc = doc
+        self.used = 0
+
+    def take(self, count: int, where: str) -> None:
+        self.used += count
+        if self.used > self.doc.limits.max_vertices:
+            raise self.doc.limit_error(
+                f"{where} brings the model to {self.used} vertices", "max_vertices"
+            )
+
+
 def _primitive(
     doc: GltfDocument,
     prim: dict[str, Any],
@@ -170,24 +218,32 @@ def _primitive(
     n_joints: int,
     texcoords: list[int],
     warnings: list[str],
+    budget: _VertexBudget,
 ) -> Primitive | None:
-    if "extensions" in prim and "KHR_draco_mesh_compression" in (prim["extensions"] or {}):
+    extensions = prim.get("extensions")
+    if isinstance(extensions, dict) and "KHR_draco_mesh_compression" in extensions:
         raise CharacterError(f"{doc.path}: {where} uses Draco compression (not supported)")
     attrs = prim.get("attributes") or {}
+    if not isinstance(attrs, dict):
+        raise doc.error(f"{where}.attributes must be an object")
     if "POSITION" not in attrs:
         warnings.append(f"{where} has no POSITION; skipped")
         return None
+    budget.take(doc.accessor_count(attrs["POSITION"], f"{where}.POSITION"), where)
     pos = doc.accessor(attrs["POSITION"], f"{where}.POSITION").astype(np.float32)
+    if pos.shape[1] != 3:
+        raise doc.error(f"{where}.POSITION must be VEC3")
     n = pos.shape[0]
 
-    def attr(name: str, width: int) -> np.ndarray[Any, Any] | None:
+    def attr(name: str, width: int, minimum: int | None = None) -> np.ndarray[Any, Any] | None:
         if name not in attrs:
             return None
+        count = doc.accessor_count(attrs[name], f"{where}.{name}")
+        if count != n:
+            raise CharacterError(f"{doc.path}: {where}.{name} has {count} items, POSITION has {n}")
         a = doc.accessor(attrs[name], f"{where}.{name}")
-        if a.shape[0] != n:
-            raise CharacterError(
-                f"{doc.path}: {where}.{name} has {a.shape[0]} items, POSITION has {n}"
-            )
+        if a.shape[1] < (width if minimum is None else minimum):
+            raise doc.error(f"{where}.{name} has {a.shape[1]} components, {width} are needed")
         return a[:, :width]
 
     normals = attr("NORMAL", 3)
@@ -196,15 +252,18 @@ def _primitive(
         ln = np.linalg.norm(normals, axis=1, keepdims=True)
         normals = (normals / np.where(ln > 1e-12, ln, 1.0)).astype(np.float32)
     mat = prim.get("material")
-    if mat is not None and not (isinstance(mat, int) and 0 <= mat < len(texcoords)):
-        warnings.append(f"{where}.material {mat} out of range; default material used")
+    if mat is not None and not (
+        isinstance(mat, int) and not isinstance(mat, bool) and 0 <= mat < len(texcoords)
+    ):
+        shown = mat if isinstance(mat, int) else describe(mat)
+        warnings.append(f"{where}.material {shown} out of range; default material used")
         mat = None
     uv_set = texcoords[mat] if mat is not None else 0
     uvs = attr(f"TEXCOORD_{uv_set}", 2)
     if uvs is None and uv_set != 0:
         warnings.append(f"{where} has no TEXCOORD_{uv_set} for its texture; using TEXCOORD_0")
         uvs = attr("TEXCOORD_0", 2)
-    colors = attr("COLOR_0", 4)
+    colors = attr("COLOR_0", 4, minimum=3)
     if colors is not None:
         if colors.dtype.kind != "f":
             colors = colors.astype(np.float32)
@@ -242,9 +301,12 @@ def _primitive(
             weights[empty, 0] = 1.0
             total[empty] = 1.0
         weights = (weights / total).astype(np.float32)
-    mode = int(prim.get("mode", 4))
+    mode = doc.integer(prim.get("mode", 4), f"{where}.mode", maximum=6)
     if "indices" in prim:
-        idx = doc.accessor(prim["indices"], f"{where}.indices").reshape(-1).astype(np.int64)
+        idx = doc.accessor(prim["indices"], f"{where}.indices")
+        if idx.dtype.kind not in "iu" or idx.shape[1] != 1:
+            raise doc.error(f"{where}.indices must be SCALAR integers")
+        idx = idx.reshape(-1).astype(np.int64)
         if idx.size and (idx.max() >= n or idx.min() < 0):
             raise CharacterError(f"{doc.path}: {where}.indices refer past its {n} vertices")
     else:
@@ -254,8 +316,14 @@ def _primitive(
         warnings.append(f"{where}: mode {mode} (points/lines) is not drawn")
         tris = np.zeros((0, 3), dtype=np.int64)
     targets: list[MorphTarget] = []
-    for ti, target in enumerate(prim.get("targets", []) or []):
+    specs = prim.get("targets", []) or []
+    if not isinstance(specs, list) or not all(isinstance(t, dict) for t in specs):
+        raise doc.error(f"{where}.targets must be an array of objects")
+    for ti, target in enumerate(specs):
         tw = f"{where}.targets[{ti}]"
+        for key in ("POSITION", "NORMAL"):
+            if key in target and doc.accessor_count(target[key], f"{tw}.{key}") != n:
+                raise doc.error(f"{tw}.{key} does not have {n} items like POSITION")
         dp = doc.accessor(target["POSITION"], tw + ".POSITION") if "POSITION" in target else None
         dn = doc.accessor(target["NORMAL"], tw + ".NORMAL") if "NORMAL" in target else None
         for arr, what in ((dp, "POSITION"), (dn, "NORMAL")):

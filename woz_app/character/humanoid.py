@@ -72,6 +72,12 @@ _SPINE_RE = re.compile(
 )
 _NECK_RE = re.compile(r"^neck\d*$")
 _HELPER_RE = re.compile(r"(?:end|nub|tip|top|site|hipjoint|twist|roll|ik|pole|target)\d*$")
+_NAMESPACE_RE = re.compile(r"[:|]")
+_SEPARATOR_RE = re.compile(r"[\s_.\-]+")
+_SIDE_WORD_RE = re.compile(r"^(Left|Right|left|right|LEFT|RIGHT)(?=[A-Z_0-9]|$)")
+_SIDE_ANY_CASE_RE = re.compile(r"^(left|right)", re.IGNORECASE)
+_SIDE_LETTER_RE = re.compile(r"^[LR][A-Z]")
+_SIDE_END_RE = re.compile(r"(Left|Right|_L|_R)$")
 _PREFIX_RE = re.compile(r"^(?:j_bip_|j_adj_|bip\d*|biped\d*|def[-_]|orgs?[-_])", re.IGNORECASE)
 
 
@@ -89,9 +95,9 @@ def split_side(name: str) -> tuple[str, str]:
     >>> split_side("LThumb")
     ('left', 'thumb')
     """
-    base = re.split(r"[:|]", name)[-1].strip()
+    base = _NAMESPACE_RE.split(name)[-1].strip()
     base = _PREFIX_RE.sub("", base).strip(" _.-")
-    tokens = [t for t in re.split(r"[\s_.\-]+", base) if t]
+    tokens = [t for t in _SEPARATOR_RE.split(base) if t]
     side = ""
     low = [t.lower() for t in tokens]
     for i, tok in enumerate(low):
@@ -101,18 +107,18 @@ def split_side(name: str) -> tuple[str, str]:
             break
     if tokens and not side:
         first = tokens[0]
-        m = re.match(r"^(Left|Right|left|right|LEFT|RIGHT)(?=[A-Z_0-9]|$)", first)
+        m = _SIDE_WORD_RE.match(first)
         if m is None and first.lower().startswith(("left", "right")):
-            m = re.match(r"^(left|right)", first, re.IGNORECASE)
+            m = _SIDE_ANY_CASE_RE.match(first)
         if m is not None:
             side = m.group(1).lower()
             tokens[0] = first[m.end() :]
-        elif re.match(r"^[LR][A-Z]", first):
+        elif _SIDE_LETTER_RE.match(first):
             side = "left" if first[0] == "L" else "right"
             tokens[0] = first[1:]
         else:
             last = tokens[-1]
-            m = re.search(r"(Left|Right|_L|_R)$", last)
+            m = _SIDE_END_RE.search(last)
             if m is not None and len(last) > len(m.group(1)):
                 side = "left" if m.group(1).lstrip("_")[0] == "L" else "right"
                 tokens[-1] = last[: m.start()]
@@ -214,19 +220,52 @@ def _drop_inconsistent(out: dict[str, str], names: list[str], parents: list[int]
     from woz_app.motion.names import HUMANOID_PARENT
 
     index = {n: i for i, n in enumerate(names)}
-
-    def ancestors(i: int) -> set[int]:
-        seen: set[int] = set()
-        while 0 <= parents[i] < len(names) and parents[i] not in seen:
-            i = parents[i]
-            seen.add(i)
-        return seen
-
+    mapped = {index[joint] for joint in out.values()}
+    above = _mapped_ancestors(parents, mapped)
     for bone in [b for b in HUMANOID_BONES if b in out]:
         up = HUMANOID_PARENT.get(bone)
         while up is not None and up not in out:
             up = HUMANOID_PARENT.get(up)
         if up is None or bone not in out:
             continue
-        if index[out[up]] not in ancestors(index[out[bone]]):
+        if index[out[up]] not in above.get(index[out[bone]], ()):
             del out[bone]
+
+
+def _mapped_ancestors(parents: list[int], mapped: set[int]) -> dict[int, frozenset[int]]:
+    """Return, for each node in ``mapped``, the set of its ancestors that are in ``mapped``.
+
+    Linear in the number of joints: each joint's nearest mapped ancestor is found in one pass
+    over the joints in hierarchy order (roots first, whatever order ``parents`` lists them in;
+    a parent index out of range or a cycle ends a chain).
+    """
+    n = len(parents)
+    children: list[list[int]] = [[] for _ in range(n)]
+    roots: list[int] = []
+    for i, p in enumerate(parents):
+        if 0 <= p < n and p != i:
+            children[p].append(i)
+        else:
+            roots.append(i)
+    nearest = [-1] * n  # nearest mapped proper ancestor
+    visited = [False] * n
+    stack = list(roots)
+    for r in roots:
+        visited[r] = True
+    while stack:
+        node = stack.pop()
+        up = node if node in mapped else nearest[node]
+        for c in children[node]:
+            if not visited[c]:
+                visited[c] = True
+                nearest[c] = up
+                stack.append(c)
+    out: dict[int, frozenset[int]] = {}
+    for node in mapped:  # at most the ~55 humanoid bones: chains of mapped nodes only
+        chain: set[int] = set()
+        a = nearest[node]
+        while a >= 0 and a not in chain:
+            chain.add(a)
+            a = nearest[a]
+        out[node] = frozenset(chain)
+    return out

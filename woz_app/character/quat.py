@@ -96,15 +96,29 @@ def rotation_of(m: FloatArray) -> FloatArray:
     Scale is removed by normalising the columns (exact for rotation · scale with positive
     scales; for shear the result is the nearest rotation of the normalised columns).  A
     reflection (negative determinant) is turned into a rotation by flipping the X column.
+    A degenerate matrix (a zero scale flattens it) gives the nearest rotation of its
+    non-zero part (the identity for a zero matrix); a non-finite one gives the identity.
     """
     a = np.array(m[..., :3, :3], dtype=np.float64)
+    finite = np.all(np.isfinite(a), axis=(-2, -1))
+    if not np.all(finite):
+        a[~finite] = np.eye(3)
     norms = np.linalg.norm(a, axis=-2, keepdims=True)
     a = a / np.where(norms > 1e-12, norms, 1.0)
     det = np.linalg.det(a)
     flip = det < 0
     if np.any(flip):
         a[flip, :, 0] *= -1.0
+        det = np.where(flip, -det, det)
     flat = a.reshape(-1, 3, 3)
+    degenerate = det.reshape(-1) < 1e-6
+    if np.any(degenerate):
+        # polar decomposition: U·Vᵀ is the rotation nearest to the flattened matrix
+        u, _, vt = np.linalg.svd(flat[degenerate])
+        r = u @ vt
+        mirrored = np.linalg.det(r) < 0
+        u[mirrored, :, -1] *= -1.0
+        flat[degenerate] = u @ vt
     q = Rotation.from_matrix(flat).as_quat()
     return np.asarray(q, dtype=np.float64).reshape((*m.shape[:-2], 4))
 

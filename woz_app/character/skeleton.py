@@ -36,9 +36,11 @@ from woz_app.character.quat import (
     quat_normalize,
     rotation_of,
 )
+from woz_app.errors import InputLimitError
+from woz_app.limits import Limits, current_limits
 from woz_app.motion.pose import ChannelLayout, Pose
 
-__all__ = ["LocalTRS", "Skeleton"]
+__all__ = ["LocalTRS", "Skeleton", "node_depths"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,11 +85,18 @@ class Skeleton:
     root_matrix
         ``(4, 4)`` transform above the scene roots (file space → character space; default
         identity).
+    limits
+        The resource limits (default: :func:`~woz_app.limits.current_limits`): the rest global
+        matrices must stay within ``max_coordinate``.
 
     Raises
     ------
     CharacterError
-        On mismatched shapes, duplicate names, out-of-range indices or a parent cycle.
+        On mismatched shapes, duplicate names, out-of-range indices, a parent cycle or
+        non-finite rest data.
+    InputLimitError
+        A rest global matrix entry beyond ``max_coordinate`` (scales or translations that
+        compound down a deep chain).
     """
 
     def __init__(
@@ -101,6 +110,7 @@ class Skeleton:
         joints: Iterable[int] | None = None,
         humanoid: Mapping[str, int] | None = None,
         root_matrix: npt.ArrayLike | None = None,
+        limits: Limits | None = None,
     ) -> None:
         self.names: tuple[str, ...] = tuple(names)
         n = len(self.names)
@@ -129,11 +139,15 @@ class Skeleton:
         self.root_matrix: FloatArray = (
             np.eye(4) if root_matrix is None else np.asarray(root_matrix, np.float64).reshape(4, 4)
         )
+        for label, arr in (("translations", t), ("rotations", r), ("scales", s)):
+            if not np.all(np.isfinite(arr)):
+                raise CharacterError(f"skeleton: rest {label} contain non-finite numbers")
         self._levels = _depth_levels(self.parents)
         self.rest_local: FloatArray = compose_trs(t, r, s)
         """``(n, 4, 4)`` rest local matrices."""
         self.rest_global: FloatArray = self.global_matrices(self.rest)
         """``(n, 4, 4)`` rest global matrices in character space."""
+        _check_globals(self.rest_global, self.names, limits or current_limits())
         self.rest_global_rotation: FloatArray = rotation_of(self.rest_global)
         """``(n, 4)`` rotation parts of the rest global matrices (``G`` of the convention)."""
         # L · G⁻¹ per node, so that local = (L·G⁻¹) · q · G
@@ -162,14 +176,14 @@ class Skeleton:
 
         ``-1`` where no ancestor is a joint.
         """
-        pos = {node: i for i, node in enumerate(self.joints)}
-        out = np.full(len(self.joints), -1, dtype=np.intp)
-        for i, node in enumerate(self.joints):
-            p = int(self.parents[node])
-            while p >= 0 and p not in pos:
-                p = int(self.parents[p])
-            out[i] = pos[p] if p >= 0 else -1
-        return out
+        pos = np.full(self.n_nodes, -1, dtype=np.intp)
+        pos[list(self.joints)] = np.arange(len(self.joints))
+        # nearest joint ancestor of every node, parents first (linear in the nodes)
+        nearest = np.full(self.n_nodes, -1, dtype=np.intp)
+        for nodes, parents in self._levels[1:]:
+            nearest[nodes] = np.where(pos[parents] >= 0, parents, nearest[parents])
+        found = nearest[list(self.joints)]
+        return np.where(found >= 0, pos[found], -1).astype(np.intp)
 
     def node(self, name: str) -> int | None:
         """Return the node a Pose channel name drives: a humanoid bone first, then a node name."""
@@ -262,24 +276,71 @@ class Skeleton:
         )
 
 
-def _depth_levels(parents: IntArray) -> list[tuple[IntArray, IntArray]]:
-    """Group nodes by depth: ``[(nodes, their parents), ...]`` from the roots down."""
-    n = parents.shape[0]
+def node_depths(parents: npt.ArrayLike) -> IntArray:
+    """Return each node's depth (roots 0) for a parent array (``-1`` = root).
+
+    Iterative and linear in the number of nodes, whatever the order of the nodes or the depth
+    of the tree.
+
+    Raises
+    ------
+    CharacterError
+        A parent index out of range, or a parent cycle.
+    """
+    par = np.asarray(parents, dtype=np.intp).reshape(-1)
+    n = par.shape[0]
+    if n and (par.min() < -1 or par.max() >= n):
+        raise CharacterError("skeleton: parent indices out of range")
     depth = np.full(n, -1, dtype=np.intp)
     for i in range(n):
+        if depth[i] >= 0:
+            continue
         chain: list[int] = []
+        on_chain: set[int] = set()
         j = i
         while j >= 0 and depth[j] < 0:
-            if j in chain or len(chain) > n:
+            if j in on_chain:
                 raise CharacterError(f"skeleton: node {i} is part of a parent cycle")
+            on_chain.add(j)
             chain.append(j)
-            j = int(parents[j])
+            j = int(par[j])
         d = -1 if j < 0 else int(depth[j])
         for k in reversed(chain):
             d += 1
             depth[k] = d
+    return depth
+
+
+def _depth_levels(parents: IntArray) -> list[tuple[IntArray, IntArray]]:
+    """Group nodes by depth: ``[(nodes, their parents), ...]`` from the roots down."""
+    depth = node_depths(parents)
+    if depth.size == 0:
+        return []
+    order = np.argsort(depth, kind="stable")
+    bounds = np.searchsorted(depth[order], np.arange(int(depth.max()) + 2))
     levels: list[tuple[IntArray, IntArray]] = []
-    for d in range(int(depth.max()) + 1 if n else 0):
-        nodes = np.flatnonzero(depth == d).astype(np.intp)
+    for d in range(int(depth.max()) + 1):
+        nodes = order[bounds[d] : bounds[d + 1]].astype(np.intp)
         levels.append((nodes, parents[nodes]))
     return levels
+
+
+def _check_globals(mats: FloatArray, names: Sequence[str], limits: Limits) -> None:
+    """Raise when rest global matrices are non-finite or beyond ``max_coordinate``."""
+    if mats.size == 0:
+        return
+    finite = np.all(np.isfinite(mats), axis=(1, 2))
+    if not np.all(finite):
+        node = int(np.flatnonzero(~finite)[0])
+        raise CharacterError(
+            f"skeleton: the rest transform of node '{names[node][:80]}' is not finite "
+            "(scales or translations compound beyond the range of numbers)"
+        )
+    size = np.max(np.abs(mats), axis=(1, 2))
+    if float(size.max()) > limits.max_coordinate:
+        node = int(np.argmax(size))
+        raise InputLimitError(
+            f"skeleton: the rest transform of node '{names[node][:80]}' has an entry of "
+            f"{float(size[node]):g}, more than the limit max_coordinate={limits.max_coordinate}; "
+            + Limits.how_to_raise("max_coordinate")
+        )

@@ -112,8 +112,27 @@ def joint_list(character: Character) -> list[str]:
 
 
 def summarise(character: Character, clip: str | None = None, time: float = 0.0) -> dict[str, Any]:
-    """Return the inspect summary of a character (see the module notes)."""
+    """Return the inspect summary of a character (see the module notes).
+
+    Every number in it is finite, so it always prints as valid JSON.
+
+    Raises
+    ------
+    CharacterError
+        No such clip, ``time`` is not finite, or the pose gives non-finite vertices (scales
+        animated so far that they overflow).
+    """
+    if not np.isfinite(time):
+        raise CharacterError(f"{character.path}: the clip time must be a finite number")
     verts = deformed_vertices(character, clip, time)
+    if verts.size and not np.all(np.isfinite(verts)):
+        at = f" at clip '{clip}' time {time:g} s" if clip is not None else ""
+        raise CharacterError(
+            f"{character.path}: the skinned and morphed vertices{at} are not finite numbers"
+        )
+    durations = clip_durations(character)
+    if not all(np.isfinite(d) for d in durations.values()):
+        raise CharacterError(f"{character.path}: a clip has a non-finite duration")
     bounds = (
         [[float(x) for x in verts.min(axis=0)], [float(x) for x in verts.max(axis=0)]]
         if verts.size
@@ -123,7 +142,7 @@ def summarise(character: Character, clip: str | None = None, time: float = 0.0) 
         "joints": joint_list(character),
         "humanoid": character.humanoid,
         "morphs": list(character.morph_names),
-        "clips": clip_durations(character),
+        "clips": durations,
         "vertices": int(character.n_vertices),
         "bounds": bounds,
     }

@@ -109,7 +109,8 @@ def _node(spec: Any, n_nodes: int) -> int | None:
 
 
 def _humanoid(ext: dict[str, Any], n_nodes: int, where: str) -> dict[str, int]:
-    bones = (ext.get("humanoid") or {}).get("humanBones") or {}
+    humanoid = ext.get("humanoid")
+    bones = (humanoid.get("humanBones") if isinstance(humanoid, dict) else None) or {}
     out: dict[str, int] = {}
     if not isinstance(bones, dict):
         raise ClipError(f"{where}: VRMC_vrm_animation.humanoid.humanBones must be an object")

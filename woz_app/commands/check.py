@@ -7,13 +7,20 @@ For each PATH:
   ``OK <file>: N definitions, inputs: a, b`` (then a ``note`` line naming definitions ``main``
   never uses, if any) or the :class:`~woz_app.motion.BehaviourError`
   message (``file:line <Element> attribute 'x': what was expected``);
+* a clip file (``*.bvh``, ``*.clip.json``, ``*.vrma``) is loaded and converted as a
+  ``<Keyframes src=…>`` would load it; it prints ``OK <file>: clip 'name', D s``;
 * a directory is checked by the first matching entry of :data:`DIRECTORY_CHECKS`: a character
   folder (``character.toml``), an utterance library (``utterances.toml``) or a folder holding a
   ``behaviour.xml``.  Characters and utterance libraries are extension points: later work adds
-  their own checks there; for now a character folder's ``behaviour.xml`` is checked.
+  their own checks there; for now a character folder's ``behaviour.xml`` and the clip files
+  its ``[clips]`` table names are checked.
 
-Errors go to stderr.  Exit status: 0 when everything is valid, 1 when anything is invalid or
-unreadable, 2 when a path is of a kind that cannot be checked yet.
+The limits of :mod:`woz_app.limits` apply, raised by ``WOZ_APP_LIMITS``: a hostile file (a
+``<Use>`` bomb, a BVH declaring 300 million frames, a ``src=`` outside the behaviour's folder)
+is refused with one line naming the file, the place and the limit.
+
+Errors go to stderr, one line per problem.  Exit status: 0 when everything is valid, 1 when
+anything is invalid or unreadable, 2 when a path is of a kind that cannot be checked yet.
 """
 
 from __future__ import annotations
@@ -23,6 +30,8 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from woz_app.errors import WozError
 
 __all__ = ["DIRECTORY_CHECKS", "CheckResult", "add_arguments", "check_behaviour", "run"]
 
@@ -54,21 +63,27 @@ def _clip_loaders() -> Any:
     return ClipLoaders(clip_loaders())
 
 
-def _character_clip_loaders(folder: Path) -> Any:
-    """Return clip loaders fitted to the skeleton of the character in ``folder``.
+def _character(folder: Path) -> tuple[Any, list[str]]:
+    """Return clip loaders fitted to the character in ``folder`` and its ``[clips]`` problems.
 
-    As the desk loads the behaviour; the unfitted loaders when the character cannot be loaded.
+    As the desk loads the behaviour and the clip list; the unfitted loaders and no problems
+    when the character itself cannot be loaded (``character.toml`` is not checked yet).
     """
     try:
         from woz_app.character.character_file import load_character
+        from woz_app.character.clip_files import character_clips_all
         from woz_app.control import behaviour_loaders
-        from woz_app.errors import WozError
     except ImportError:
-        return _clip_loaders()
+        return _clip_loaders(), []
     try:
-        return behaviour_loaders(load_character(folder))
+        character = load_character(folder)
     except (WozError, OSError, ValueError):
-        return _clip_loaders()
+        return _clip_loaders(), []
+    _, problems = character_clips_all(character)
+    toml = folder / "character.toml"
+    return behaviour_loaders(character), [
+        f"{toml}: [clips] {' '.join(p.split())}" for p in problems
+    ]
 
 
 def check_behaviour(path: Path, seed: int | None = None, loaders: Any = None) -> CheckResult:
@@ -76,14 +91,14 @@ def check_behaviour(path: Path, seed: int | None = None, loaders: Any = None) ->
 
     ``loaders``: the clip loaders to resolve ``src=`` with (default: every file type, unfitted).
     """
-    from woz_app.motion import BehaviourError, load_behaviour
+    from woz_app.motion import load_behaviour
 
     try:
         behaviour = load_behaviour(
             path, seed, loaders=_clip_loaders() if loaders is None else loaders
         )
-    except BehaviourError as exc:
-        return 1, [], [str(exc)]
+    except (WozError, OSError, ValueError) as exc:  # BehaviourError names file and line
+        return 1, [], [_one_line(exc, path)]
     inputs = ", ".join(sorted(behaviour.inputs)) or "none"
     count = len(behaviour.definitions)
     noun = "definition" if count == 1 else "definitions"
@@ -94,18 +109,44 @@ def check_behaviour(path: Path, seed: int | None = None, loaders: Any = None) ->
     return 0, lines, []
 
 
+def _one_line(exc: BaseException, path: Path) -> str:
+    """Return the error as one line starting with the file (WozError messages already do)."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if text.startswith(str(path)) else f"{path}: {text}"
+
+
+def check_clip(path: Path) -> CheckResult:
+    """Load the clip file ``path`` as ``<Keyframes src=…>`` would; report ``OK …`` or its error."""
+    from woz_app.character.clip_files import load_clip
+
+    try:
+        clip = load_clip(path)
+    except (WozError, OSError, ValueError) as exc:
+        return 1, [], [_one_line(exc, path)]
+    return 0, [f"OK {path}: clip '{clip.name}', {clip.length:g} s"], []
+
+
+CLIP_SUFFIXES = (".bvh", ".clip.json", ".vrma")
+"""File names ``woz-app check`` loads as clips."""
+
+
 def _check_character(path: Path, seed: int | None) -> CheckResult:
     behaviour = path / "behaviour.xml"
-    lines = [f"note {path}: character.toml itself is not checked yet (only its behaviour.xml)"]
+    lines = [
+        f"note {path}: character.toml itself is not checked yet (only its behaviour.xml "
+        "and [clips])"
+    ]
+    loaders, problems = _character(path)
     if not behaviour.is_file():
-        return 0, lines, []
-    status, out, err = check_behaviour(behaviour, seed, _character_clip_loaders(path))
-    return status, out + lines, err
+        return (1 if problems else 0), lines, problems
+    status, out, err = check_behaviour(behaviour, seed, loaders)
+    return max(status, 1 if problems else 0), out + lines, problems + err
 
 
 def _check_utterances(path: Path, seed: int | None) -> CheckResult:
-    del seed
-    return 2, [], [f"{path}: utterance library checks are not available yet"]
+    from woz_app.commands.check_library import check_library
+
+    return check_library(path, seed)
 
 
 def _check_folder_behaviour(path: Path, seed: int | None) -> CheckResult:
@@ -132,11 +173,23 @@ def check_path(path: Path, seed: int | None = None) -> CheckResult:
         return 1, [], [f"{path}: no such file or directory"]
     if path.suffix.lower() == ".xml":
         return check_behaviour(path, seed)
-    return 2, [], [f"{path}: cannot check this kind of file yet (expected a behaviour .xml)"]
+    if path.name.lower().endswith(CLIP_SUFFIXES):
+        return check_clip(path)
+    return (
+        2,
+        [],
+        [
+            f"{path}: cannot check this kind of file yet (expected a behaviour .xml or a clip "
+            f"{', '.join(CLIP_SUFFIXES)})"
+        ],
+    )
 
 
 def run(args: argparse.Namespace) -> int:
-    """Check every path; return the worst status (0 valid, 1 invalid, 2 unsupported)."""
+    """Check every path; return the worst status (0 valid, 1 invalid, 2 unsupported).
+
+    The limits of ``WOZ_APP_LIMITS`` apply (``woz_app.cli`` enters them).
+    """
     statuses: list[int] = []
     for path in args.paths:
         status, out, err = check_path(Path(path), args.seed)

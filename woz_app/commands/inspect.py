@@ -4,18 +4,21 @@ Prints ``{"joints", "humanoid", "morphs", "clips", "vertices", "bounds"}`` as on
 (``--json``) or a readable summary.  FILE is a model (``.glb``, ``.gltf``, ``.vrm``, ``.vrma``),
 a ``character.toml`` or a ``.bvh`` clip (no mesh: ``vertices`` 0, ``bounds`` null); DIR is a
 character folder.  See :mod:`woz_app.character.summary` for the meaning of each field.  Errors
-go to stderr with exit status 1, never as a traceback.
+go to stderr as one line with exit status 1, never as a traceback; the character's warnings
+(survivable problems, e.g. a viseme mapped to a morph the model lacks) go to stderr as
+``woz-app inspect: warning: …`` lines.  ``--json`` output is always valid JSON (no ``NaN``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["add_arguments", "run"]
+__all__ = ["add_arguments", "check_time", "run", "summary_for"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -44,15 +47,49 @@ def _bvh_summary(path: Path) -> dict[str, Any]:
     }
 
 
-def summary_for(path: Path, clip: str | None, time: float) -> dict[str, Any]:
-    """Return the inspect summary for a path (raises ``WozError`` subclasses on bad input)."""
+def summary_for(
+    path: Path, clip: str | None, time: float, warnings: list[str] | None = None
+) -> dict[str, Any]:
+    """Return the inspect summary for a path (raises ``WozError`` subclasses on bad input).
+
+    The loaded character's warnings are appended to ``warnings`` when it is given.
+    """
     from woz_app.character.character_file import load_character
     from woz_app.character.summary import summarise
 
     if path.suffix.lower() == ".bvh":
         return _bvh_summary(path)
     character = load_character(path)
+    if warnings is not None:
+        warnings.extend(character.warnings)
     return summarise(character, clip, time)
+
+
+def check_time(time: float) -> float:
+    """Return ``time`` (seconds) checked: finite and at most ``max_duration_s`` in size.
+
+    Raises
+    ------
+    InputLimitError
+        ``NaN``, an infinity or a time beyond the limit.
+    """
+    from woz_app.errors import InputLimitError
+    from woz_app.limits import Limits, current_limits
+
+    limit = current_limits().max_duration_s
+    if not math.isfinite(time):
+        raise InputLimitError(f"--time {time}: the clip time must be a finite number of seconds")
+    if abs(time) > limit:
+        raise InputLimitError(
+            f"--time {time:g}: more than the limit max_duration_s={limit:g}; "
+            + Limits.how_to_raise("max_duration_s")
+        )
+    return time
+
+
+def _one_line(message: object) -> str:
+    """Return a message on one line (a file name or value with a newline stays one line)."""
+    return " ".join(str(message).split())
 
 
 def _print_readable(path: Path, data: dict[str, Any]) -> None:
@@ -85,20 +122,29 @@ def _print_readable(path: Path, data: dict[str, Any]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command; return the exit status."""
+    """Print the summary; return the exit status."""
     from woz_app.errors import WozError
 
     path = Path(args.path)
+    warnings: list[str] = []
     try:
+        time = check_time(float(args.time))
         if not path.exists():
             raise FileNotFoundError(f"{path}: no such file or directory")
-        data = summary_for(path, args.clip, float(args.time))
+        data = summary_for(path, args.clip, time, warnings)
     except (WozError, OSError) as exc:
-        print(f"woz-app inspect: {exc}", file=sys.stderr)
+        print(f"woz-app inspect: {_one_line(exc)}", file=sys.stderr)
         return 1
     try:
-        if args.json:
-            print(json.dumps(data))
+        text = json.dumps(data, allow_nan=False) if args.json else None
+    except ValueError:  # NaN/Infinity: validation is meant to make this impossible
+        print(f"woz-app inspect: {path}: the summary holds a non-finite number", file=sys.stderr)
+        return 1
+    for warning in warnings:
+        print(f"woz-app inspect: warning: {_one_line(warning)}", file=sys.stderr)
+    try:
+        if text is not None:
+            print(text)
         else:
             _print_readable(path, data)
         sys.stdout.flush()

@@ -8,6 +8,11 @@ stand-in figure when none is bundled).  ``--clip``/``--time`` pose the character
 its clips; without ``--clip`` a character that has a behaviour file is drawn as its behaviour
 poses it at ``--time`` (so the bundled character stands at idle, not in its T-pose rest), and
 one without a behaviour in its rest pose.
+
+A character that cannot be loaded never stops the frame: the message goes to stderr, the
+stand-in figure is drawn in its rest pose and written, and the exit status is 1 (bad input).
+``--time`` must be finite (at most ``max_duration_s``); the rendered size, ``--size`` times
+``--supersample``, is bounded by :func:`woz_app.render.frame_size.check_frame_size`.
 """
 
 from __future__ import annotations
@@ -65,18 +70,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Render the frame; return 0, or 1 with a message on stderr."""
+    from woz_app.commands.inspect import check_time
     from woz_app.errors import WozError
     from woz_app.render import ensure_gl_platform
+    from woz_app.render.frame_size import check_frame_size
 
+    def report(message: str) -> None:
+        print(f"woz-app render: {' '.join(message.split())}", file=sys.stderr)
+
+    width, height = args.size
     try:
+        check_frame_size(width, height, args.supersample)
+        time_s = check_time(float(args.time))
         ensure_gl_platform()
+        from woz_app.motion import Pose
         from woz_app.render.framing import DESK_YAW_DEG, drawable_heights, framing_camera
-        from woz_app.render.loading import load_drawable
+        from woz_app.render.loading import load_drawable_or_stand_in
         from woz_app.render.offscreen import OffscreenRenderer, save_png
         from woz_app.render.scene import CharacterScene
 
-        width, height = args.size
-        drawable = load_drawable(args.character)
+        drawable, loaded = load_drawable_or_stand_in(args.character, report)
         camera = framing_camera(
             drawable_heights(drawable),
             args.framing,
@@ -84,17 +97,18 @@ def run(args: argparse.Namespace) -> int:
             aspect=width / height,
         )
         scene = CharacterScene(drawable, camera)
-        scene.update(_pose(drawable, args.character, args.clip, args.time))
+        pose = _pose(drawable, args.character, args.clip, time_s) if loaded else Pose.neutral()
+        scene.update(pose)
         with OffscreenRenderer(
             width, height, supersample=args.supersample, shadows=not args.no_shadows
         ) as renderer:
             image = renderer.render(scene)
         save_png(image, args.out)
-    except (WozError, OSError) as exc:
-        print(f"woz-app render: {exc}", file=sys.stderr)
+    except (WozError, OSError, ValueError) as exc:
+        report(str(exc))
         return 1
-    print(f"wrote {args.out} ({width}x{height})")
-    return 0
+    print(f"wrote {args.out} ({width}x{height})" + ("" if loaded else " with the stand-in figure"))
+    return 0 if loaded else 1
 
 
 def _pose(drawable: object, path: Path | None, clip: str | None, time_s: float) -> Pose:

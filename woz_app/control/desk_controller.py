@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import logging
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from datetime import datetime
 from enum import StrEnum
@@ -144,7 +144,7 @@ class DeskController:
         self._clock = clock
         self._wall_clock = wall_clock
         self._session: Session | None = None
-        self._writer_failure_reported = False
+        self._writer_failure_reported: str | None = None
         self.messages: deque[DeskMessage] = deque(maxlen=self.MAX_MESSAGES)
         self._listeners: list[Listener] = []
         self._state_listeners: list[Callable[[DeskState], None]] = []
@@ -223,7 +223,7 @@ class DeskController:
         )
         session = Session.open(cfg.sessions_dir, metadata, self._clock, self._wall_clock())
         self._session = session
-        self._writer_failure_reported = False
+        self._writer_failure_reported = None
         self._state_sampler.reset()
         self._emit(DeskMessage(Level.INFO, f"Session started: {session.folder}", "session", 0.0))
         self._emit_state()
@@ -298,6 +298,27 @@ class DeskController:
         self._log(session, event)
         return event
 
+    def log_event(
+        self,
+        kind: str,
+        fields: Mapping[str, JsonValue],
+        source: Source = Source.OPERATOR,
+        *,
+        age_s: float = 0.0,
+    ) -> Event | None:
+        """Log an event of type ``kind`` that happened ``age_s`` seconds ago, if a session runs.
+
+        Its time is ``session.now() - age_s`` and at least 0 (an event from before the session
+        started is logged at its start); a negative ``age_s`` is an event still to come (a
+        sound heard after the output latency).  Without a session nothing happens.
+        """
+        session = self._session
+        if session is None:
+            return None
+        event = Event(max(0.0, session.now() - age_s), kind, source, dict(fields))
+        self._log(session, event)
+        return event
+
     def report(self, level: Level, text: str, where: str = "") -> DeskMessage:
         """Show a problem to the operator and, during a session, log it; never raises.
 
@@ -328,22 +349,28 @@ class DeskController:
             self._log(session, event)
 
     def poll(self) -> None:
-        """Check the running session's log writer once per frame; report a failure once."""
+        """Check the running session's log writer once per frame; report each new failure once.
+
+        A failure (disk full, folder removed, a stalled disk) is shown as an ``ERROR`` message
+        naming where the events go now; the writer itself writes an ``error`` event into its
+        fallback file.
+        """
         session = self._session
-        if session is None or self._writer_failure_reported:
+        if session is None:
             return
-        failure = session.writer.failure
-        if failure is not None:
-            self._writer_failure_reported = True
-            self._emit(
-                DeskMessage(
-                    Level.ERROR,
-                    f"The session log cannot be written ({failure}); events from now on are "
-                    "lost. The session keeps running; stop it and check the disk.",
-                    "session",
-                    session.now(),
-                )
+        failure = session.failure
+        if failure is None or failure == self._writer_failure_reported:
+            return
+        self._writer_failure_reported = failure
+        self._emit(
+            DeskMessage(
+                Level.ERROR,
+                f"The session log cannot be written: {failure}. The session keeps running; "
+                "stop it and check the disk.",
+                "session",
+                session.now(),
             )
+        )
 
     def shutdown(self) -> None:
         """Stop a running session because the program is closing (no error if none)."""

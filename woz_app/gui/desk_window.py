@@ -252,6 +252,7 @@ class DeskWindow(QMainWindow):
     def _on_state_changed(self, state: DeskState) -> None:
         if state is DeskState.IDLE:
             self.session_label.setText("No session")
+            self._show_log_failure(None)
 
     def _on_status_timer(self) -> None:
         summary = self.view.stats.summary()
@@ -260,8 +261,24 @@ class DeskWindow(QMainWindow):
         session = self.controller.session
         if t is not None and session is not None:
             minutes, seconds = divmod(int(t), 60)
-            self.session_label.setText(f"● {session.folder.name} {minutes:02d}:{seconds:02d}")
+            failure = session.failure
+            alarm = "  LOG NOT WRITTEN" if failure is not None else ""
+            self.session_label.setText(
+                f"● {session.folder.name} {minutes:02d}:{seconds:02d}{alarm}"
+            )
+            self._show_log_failure(failure)
             self.session_panel.refresh_time()
+
+    def _show_log_failure(self, failure: str | None) -> None:
+        """Mark the status bar's session label while the session log is not being written."""
+        if (failure or "") == self.session_label.toolTip():
+            return  # unchanged: no restyling every status tick
+        self.session_label.setToolTip(failure or "")
+        self.session_label.setStyleSheet(
+            f"color: {self.LOG_FAILURE_COLOR}; font-weight: bold" if failure else ""
+        )
+
+    LOG_FAILURE_COLOR = "#f07070"
 
     GL_CHECK_DELAY_MS = 3000
 

@@ -48,7 +48,7 @@ from woz_app.motion.behaviour_file import Behaviour, load_behaviour, parse_behav
 from woz_app.motion.choice import FSM, Choice, RandomChoice, State, Transition
 from woz_app.motion.clip import ClipData, Interpolation, Track, load_clip_json, save_clip_json
 from woz_app.motion.combiners import Add, Blend, MultiBlend, Override, Subtract
-from woz_app.motion.errors import BehaviourError, ClipError, MotionError
+from woz_app.motion.errors import BehaviourError, BehaviourLimitError, ClipError, MotionError
 from woz_app.motion.keyframes import ClipLoader, ClipLoaders, Keyframes
 from woz_app.motion.lookat import GazeAngles, LookAt
 from woz_app.motion.loop import Loop
@@ -76,6 +76,7 @@ __all__ = [
     "Add",
     "Behaviour",
     "BehaviourError",
+    "BehaviourLimitError",
     "Blend",
     "ChannelLayout",
     "Choice",

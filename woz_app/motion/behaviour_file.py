@@ -12,6 +12,15 @@ references), validated against the schema, its clip files loaded and every defin
 once, and any problem raises :class:`~woz_app.motion.errors.BehaviourError` naming the file,
 line, element and attribute.
 
+Hostile files: the limits of :mod:`woz_app.limits` are checked before anything is built —
+the file's size (``max_text_mb``), nesting depth (``max_xml_depth``, also once ``<Use>`` is
+expanded), element count (``max_xml_elements``), the motion nodes every definition builds
+with each ``<Use>`` and ``$name`` expanded (``max_motion_nodes``), times and durations
+(``max_duration_s``) and the frames a motion graph or PCA analyses (``max_analysis_frames``);
+a limit that is hit raises :class:`~woz_app.motion.errors.BehaviourLimitError`.  A ``src=``
+must stay inside the behaviour file's folder (symlinks resolved) unless
+``allow_outside_files`` is set.
+
 Randomness and inputs
 ---------------------
 Every instance a behaviour makes is seeded from the behaviour's seed (the ``seed=`` argument,
@@ -33,19 +42,22 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.errors import WozError
+from woz_app.errors import InputLimitError, OutsideFolderError, WozError
+from woz_app.limits import Limits, current_limits
 from woz_app.motion.base import Motion
 from woz_app.motion.clip import ClipData
-from woz_app.motion.errors import BehaviourError
+from woz_app.motion.errors import BehaviourError, BehaviourLimitError
 from woz_app.motion.keyframes import ClipLoader, ClipLoaders
 from woz_app.motion.pose import ChannelLayout, Pose
 from woz_app.motion.signals import Input, Signal
 from woz_app.motion.xmlfile.build import Builder, RootTime
 from woz_app.motion.xmlfile.document import Document, reachable, validate
+from woz_app.motion.xmlfile.expansion import check_expansion
 from woz_app.motion.xmlfile.schema import Node, TagSpec
 from woz_app.motion.xmlfile.tags import SPECS
 from woz_app.motion.xmlfile.tree import parse_xml
 from woz_app.motion.xmlfile.writer import to_xml
+from woz_app.safe_files import confine, read_bytes
 
 __all__ = ["Behaviour", "InputRoot", "load_behaviour", "parse_behaviour"]
 
@@ -96,8 +108,10 @@ class Behaviour:
         seed: int | None,
         base_dir: Path | None,
         loaders: ClipLoaders,
+        limits: Limits | None = None,
     ) -> None:
         self._doc = doc
+        self._limits = limits if limits is not None else current_limits()
         self.seed: int = seed if seed is not None else (doc.seed if doc.seed is not None else 0)
         self.base_dir = base_dir
         self._loaders = loaders
@@ -128,12 +142,30 @@ class Behaviour:
             stack.extend(reversed(node.children))
             stack.extend(reversed(node.signals.values()))
             if node.tag == "Keyframes" and "src" in node.values:
+                src = str(node.values["src"])
+                self._confine(src, node)
                 try:
-                    self._clips[id(node)] = self._loaders.load(
-                        str(node.values["src"]), self.base_dir
-                    )
+                    self._clips[id(node)] = self._loaders.load(src, self.base_dir)
                 except (WozError, OSError, ValueError) as exc:
                     raise self._doc.error(f"cannot load the clip: {exc}", node, "src") from None
+
+    def _confine(self, src: str, node: Node) -> None:
+        """Refuse a ``src=`` outside the behaviour's folder (unless ``allow_outside_files``).
+
+        The folder is ``base_dir`` (the file's folder), else the current directory; symlinks
+        are resolved, so a link inside the folder pointing out of it is refused too.
+        """
+        path, _ = ClipLoaders.split(src, self.base_dir)
+        folder = self.base_dir if self.base_dir is not None else Path.cwd()
+        try:
+            confine(path, folder, limits=self._limits)
+        except OutsideFolderError:
+            raise self._doc.error(
+                f"the clip file is outside the behaviour's folder {folder.resolve()}; "
+                + Limits.how_to_raise("allow_outside_files"),
+                node,
+                "src",
+            ) from None
 
     def _layout(self) -> ChannelLayout:
         joints = dict(self._doc.joints)
@@ -252,7 +284,11 @@ class Behaviour:
         return to_xml(self._doc, rewrite, seed=self.seed)
 
     def save(self, path: str | Path) -> None:
-        """Write the behaviour to ``path`` (UTF-8); clip paths stay valid from its folder."""
+        """Write the behaviour to ``path`` (UTF-8); clip paths stay valid from its folder.
+
+        A copy saved outside the folder of its clips names them with ``../`` paths, which
+        load only with ``allow_outside_files`` (see :mod:`woz_app.limits`).
+        """
         target = Path(path)
         target.write_text(self.to_xml(target.resolve().parent), encoding="utf-8")
 
@@ -338,13 +374,23 @@ def parse_behaviour(
     if seed is not None and (isinstance(seed, bool) or int(seed) != seed or seed < 0):
         raise BehaviourError(f"seed must be a whole number >= 0, got {seed!r}", file=file)
     specs = _specs(tags)
-    doc = validate(parse_xml(text, file), specs, file)
-    return Behaviour(
-        doc,
-        seed=seed,
-        base_dir=None if base_dir is None else Path(base_dir),
-        loaders=_loaders(loaders),
-    )
+    limits = current_limits()
+    try:
+        doc = validate(parse_xml(text, file, limits=limits), specs, file, limits=limits)
+        check_expansion(doc, limits)
+        return Behaviour(
+            doc,
+            seed=seed,
+            base_dir=None if base_dir is None else Path(base_dir),
+            loaders=_loaders(loaders),
+            limits=limits,
+        )
+    except RecursionError:  # only with limits raised far beyond what Python's stack holds
+        raise BehaviourLimitError(
+            "the behaviour nests too deeply for Python's stack; lower max_xml_depth "
+            f"(now {limits.max_xml_depth}) and the nesting of the file",
+            file=file,
+        ) from None
 
 
 def load_behaviour(
@@ -356,11 +402,22 @@ def load_behaviour(
 ) -> Behaviour:
     """Load the behaviour file ``path`` (relative ``src=`` paths start at its folder).
 
-    Raises :class:`~woz_app.motion.errors.BehaviourError` for an unreadable or invalid file.
+    The file is read with :func:`woz_app.safe_files.read_bytes`: a regular file of at most
+    ``max_text_mb``.
+
+    Raises :class:`~woz_app.motion.errors.BehaviourError` for an unreadable or invalid file
+    (:class:`~woz_app.motion.errors.BehaviourLimitError` for one past a limit).
     """
     p = Path(path)
     try:
-        data = p.read_bytes()
+        data = read_bytes(p, "max_text_mb", what="behaviour file")
+    except InputLimitError as exc:
+        raise BehaviourLimitError(_after_file(str(exc), p), file=str(p)) from None
     except OSError as exc:
-        raise BehaviourError(f"cannot read the file: {exc.strerror or exc}", file=str(p)) from None
+        raise BehaviourError(_after_file(str(exc), p), file=str(p)) from None
     return parse_behaviour(data, p.parent, seed, file=str(p), loaders=loaders, tags=tags)
+
+
+def _after_file(message: str, path: Path) -> str:
+    """Return ``message`` without the ``path: `` it starts with (the error adds the file)."""
+    return message.removeprefix(f"{path}: ")

@@ -40,8 +40,11 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from woz_app.errors import InputFileError, InputLimitError
+from woz_app.limits import Limits, current_limits
 from woz_app.motion.errors import ClipError
 from woz_app.motion.pose import FloatArray
+from woz_app.safe_files import parse_json, read_bytes
 
 __all__ = [
     "ClipData",
@@ -205,54 +208,112 @@ class ClipData:
 # ---------------------------------------------------------------------- JSON format
 
 
-def load_clip_json(path: str | Path) -> ClipData:
-    """Read a woz clip JSON file; raises :class:`ClipError` naming the file and the problem."""
+_TOP_KEYS = frozenset(
+    {"format", "version", "name", "duration", "interpolation", "joints", "morphs", "root"}
+)
+_TRACK_KEYS = frozenset({"times", "interpolation", "in_tangents", "out_tangents"})
+_ROTATION_KEYS = _TRACK_KEYS | {"quat", "euler"}
+_VECTOR_KEYS = _TRACK_KEYS | {"values"}
+
+
+def load_clip_json(path: str | Path, *, limits: Limits | None = None) -> ClipData:
+    """Read a woz clip JSON file; raises :class:`ClipError` naming the file and the problem.
+
+    The file is read as UTF-8 (or UTF-16/32 with a BOM) of at most ``max_text_mb`` and parsed
+    strictly (:func:`woz_app.safe_files.parse_json`: no ``NaN``, at most ``max_json_depth``
+    levels); every key is checked (:func:`clip_from_dict`).
+
+    Raises
+    ------
+    ClipError
+        The file cannot be read, is not UTF-8 text or JSON, or is not a valid woz clip.
+    InputLimitError
+        The file, its nesting, its number of keys or a value is beyond a limit.
+    """
     p = Path(path)
+    lim = limits if limits is not None else current_limits()
     try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ClipError(f"{p}: cannot read clip file: {exc.strerror or exc}") from exc
+        raw = read_bytes(p, "max_text_mb", what="clip file", limits=lim)
+        doc = parse_json(raw, p, what="clip file", limits=lim)
+    except InputLimitError:
+        raise
+    except InputFileError as exc:
+        reason = str(exc).removeprefix(f"{p}: ")
+        raise ClipError(f"{p}: cannot read clip file ({reason})") from exc
     except json.JSONDecodeError as exc:
-        raise ClipError(f"{p}:{exc.lineno}: not valid JSON: {exc.msg}") from exc
+        raise ClipError(f"{p}:{exc.lineno}: not valid JSON: {exc.msg}") from None
+    except ValueError as exc:
+        raise ClipError(f"{p}: not valid JSON: {exc}") from None
     try:
-        return clip_from_dict(doc, default_name=p.name.split(".")[0])
+        return clip_from_dict(doc, default_name=p.name.split(".")[0], limits=lim)
+    except InputLimitError as exc:
+        raise InputLimitError(f"{p}: {exc}") from None
     except ClipError as exc:
         raise ClipError(f"{p}: {exc}") from exc
 
 
-def clip_from_dict(doc: Any, default_name: str = "clip") -> ClipData:
-    """Build a :class:`ClipData` from a parsed woz clip JSON document."""
+def clip_from_dict(
+    doc: Any, default_name: str = "clip", *, limits: Limits | None = None
+) -> ClipData:
+    """Build a :class:`ClipData` from a parsed woz clip JSON document.
+
+    Unknown keys, values of the wrong type, non-finite numbers, times beyond
+    ``max_duration_s``, values beyond ``max_coordinate``, rotation keys that are not unit
+    quaternions (lengths within ``[0.5, 1.5]`` are normalised) and more than
+    ``max_clip_keys`` keys in all are errors naming the track.
+
+    Raises
+    ------
+    ClipError
+        The document is not a valid woz clip.
+    InputLimitError
+        A limit is exceeded (the message says which and how to raise it).
+    """
+    lim = limits if limits is not None else current_limits()
     if not isinstance(doc, dict) or doc.get("format") != "woz-clip":
         raise ClipError('not a woz clip: expected {"format": "woz-clip", "version": 1, ...}')
-    if doc.get("version") != 1:
-        raise ClipError(f"unsupported woz clip version {doc.get('version')!r} (expected 1)")
-    default = Interpolation.parse(str(doc.get("interpolation", "cubic")))
+    if doc.get("version") != 1 or isinstance(doc.get("version"), bool):
+        shown = doc["version"] if isinstance(doc.get("version"), int) else "missing or not 1"
+        raise ClipError(f"unsupported woz clip version {shown} (expected 1)")
+    _no_unknown(doc, _TOP_KEYS, "the clip")
+    reader = _Reader(lim, _interpolation(doc.get("interpolation", "cubic"), "interpolation"))
     rotations = {
-        str(name): _rotation_track(spec, default, f"joint '{name}'")
+        name: reader.rotation(spec, f"joint '{name[:80]}'")
         for name, spec in _mapping(doc.get("joints", {}), "joints").items()
     }
     weights = {
-        str(name): _vector_track(spec, default, 1, f"morph '{name}'")
+        name: reader.vector(spec, 1, f"morph '{name[:80]}'")
         for name, spec in _mapping(doc.get("morphs", {}), "morphs").items()
     }
     root = _mapping(doc.get("root", {}), "root")
     unknown_root = set(root) - {"position", "rotation"}
     if unknown_root:
-        raise ClipError(f"unknown root keys {sorted(unknown_root)}: expected position, rotation")
+        raise ClipError(
+            f"unknown root keys {sorted(k[:40] for k in unknown_root)}: expected position, rotation"
+        )
     root_position = (
-        _vector_track(root["position"], default, 3, "root position") if "position" in root else None
+        reader.vector(root["position"], 3, "root position") if "position" in root else None
     )
     root_rotation = (
-        _rotation_track(root["rotation"], default, "root rotation") if "rotation" in root else None
+        reader.rotation(root["rotation"], "root rotation") if "rotation" in root else None
     )
+    name = doc.get("name", default_name)
+    if not isinstance(name, str):
+        raise ClipError("name must be a string")
     duration = doc.get("duration")
+    if duration is not None:
+        duration = _number(duration, "duration")
+        if not 0.0 <= duration <= lim.max_duration_s:
+            if duration < 0:
+                raise ClipError(f"duration {duration:g} is negative")
+            raise _limit(f"duration {duration:g} s", "max_duration_s", lim)
     return ClipData(
-        name=str(doc.get("name", default_name)),
+        name=name,
         rotations=rotations,
         weights=weights,
         root_position=root_position,
         root_rotation=root_rotation,
-        duration=None if duration is None else _number(duration, "duration"),
+        duration=duration,
     )
 
 
@@ -297,60 +358,147 @@ def _mapping(value: Any, what: str) -> dict[str, Any]:
     return value
 
 
+def _no_unknown(spec: dict[str, Any], known: frozenset[str], what: str) -> None:
+    unknown = sorted(set(spec) - known)
+    if unknown:
+        raise ClipError(
+            f"{what}: unknown key '{unknown[0][:40]}' (known: {', '.join(sorted(known))})"
+        )
+
+
 def _number(value: Any, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ClipError(f"{what} must be a number, got {value!r}")
-    return float(value)
-
-
-def _array(value: Any, what: str) -> FloatArray:
+        raise ClipError(f"{what} must be a number, not {_kind(value)}")
     try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ClipError(f"{what} must be a list of numbers") from None
-    return arr
+        x = float(value)
+    except OverflowError:
+        x = math.inf
+    if not math.isfinite(x):
+        raise ClipError(f"{what} is not a finite number")
+    return x
 
 
-def _common(spec: Any, default: Interpolation, what: str) -> tuple[FloatArray, Interpolation]:
-    if not isinstance(spec, dict) or "times" not in spec:
-        raise ClipError(f"{what}: expected an object with 'times'")
-    interp = spec.get("interpolation")
-    return (
-        _array(spec["times"], f"{what} times"),
-        default if interp is None else Interpolation.parse(str(interp)),
+def _kind(value: Any) -> str:
+    """Name the JSON type of ``value`` (never its content)."""
+    if isinstance(value, bool):
+        return "a boolean"
+    if value is None:
+        return "null"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, list):
+        return "an array"
+    return "an object" if isinstance(value, dict) else "a number"
+
+
+def _interpolation(value: Any, what: str) -> Interpolation:
+    if not isinstance(value, str):
+        raise ClipError(f"{what} must be cubic, linear or step, not {_kind(value)}")
+    return Interpolation.parse(value[:40])
+
+
+def _limit(what: str, name: str, lim: Limits) -> InputLimitError:
+    return InputLimitError(
+        f"{what} is more than the limit {name}={getattr(lim, name)}; " + Limits.how_to_raise(name)
     )
 
 
-def _tangents(spec: dict[str, Any], what: str) -> tuple[FloatArray | None, FloatArray | None]:
-    if "in_tangents" in spec and "out_tangents" in spec:
-        return (
-            _array(spec["in_tangents"], f"{what} in_tangents"),
-            _array(spec["out_tangents"], f"{what} out_tangents"),
+class _Reader:
+    """Reads the tracks of one clip document, counting keys against ``max_clip_keys``."""
+
+    def __init__(self, limits: Limits, default: Interpolation) -> None:
+        self.limits = limits
+        self.default = default
+        self.keys = 0
+
+    def array(self, value: Any, what: str, bound: float, name: str) -> FloatArray:
+        """Return numbers (nested at most two deep), finite and at most ``bound`` in size."""
+        if not isinstance(value, list):
+            raise ClipError(f"{what} must be a list of numbers, not {_kind(value)}")
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError):
+            raise ClipError(f"{what} must be a list of numbers (rows of equal length)") from None
+        if arr.ndim > 2:
+            raise ClipError(f"{what} must be a list of numbers or of rows of numbers")
+        if arr.size and not np.all(np.isfinite(arr)):
+            raise ClipError(f"{what} has a non-finite value")
+        if arr.size and float(np.max(np.abs(arr))) > bound:
+            raise _limit(f"{what}: the value {float(np.max(np.abs(arr))):g}", name, self.limits)
+        return arr
+
+    def _common(
+        self, spec: Any, what: str, known: frozenset[str]
+    ) -> tuple[FloatArray, Interpolation]:
+        if not isinstance(spec, dict) or "times" not in spec:
+            raise ClipError(f"{what}: expected an object with 'times'")
+        _no_unknown(spec, known, what)
+        times = self.array(
+            spec["times"], f"{what} times", self.limits.max_duration_s, "max_duration_s"
+        ).reshape(-1)
+        self.keys += times.size
+        if self.keys > self.limits.max_clip_keys:
+            raise _limit(f"{what}: the clip's {self.keys} keys", "max_clip_keys", self.limits)
+        interp = spec.get("interpolation")
+        return times, self.default if interp is None else _interpolation(
+            interp, f"{what} interpolation"
         )
-    return None, None
 
+    def _values(self, spec: dict[str, Any], key: str, what: str) -> FloatArray:
+        return self.array(spec[key], f"{what} {key}", self.limits.max_coordinate, "max_coordinate")
 
-def _rotation_track(spec: Any, default: Interpolation, what: str) -> Track:
-    times, interp = _common(spec, default, what)
-    if "quat" in spec:
-        values = _array(spec["quat"], f"{what} quat").reshape(-1, 4)
-    elif "euler" in spec:
-        euler = _array(spec["euler"], f"{what} euler").reshape(-1, 3)
-        values = Rotation.from_euler("XYZ", euler, degrees=True).as_quat()
-    else:
-        raise ClipError(f"{what}: expected 'quat' or 'euler' keys")
-    tin, tout = _tangents(spec, what)
-    return Track(times, values, interp, tin, tout)
+    def _tangents(
+        self, spec: dict[str, Any], what: str, size: int
+    ) -> tuple[FloatArray | None, FloatArray | None]:
+        has_in, has_out = "in_tangents" in spec, "out_tangents" in spec
+        if has_in != has_out:
+            raise ClipError(f"{what}: in_tangents and out_tangents must be given together")
+        if not has_in:
+            return None, None
+        tin = self._values(spec, "in_tangents", what)
+        tout = self._values(spec, "out_tangents", what)
+        if tin.size != size or tout.size != size:
+            raise ClipError(f"{what}: in_tangents and out_tangents need {size} numbers each")
+        return tin, tout
 
+    def rotation(self, spec: Any, what: str) -> Track:
+        times, interp = self._common(spec, what, _ROTATION_KEYS)
+        if "quat" in spec:
+            quat = self._values(spec, "quat", what)
+            if quat.size != times.size * 4:
+                raise ClipError(f"{what}: {times.size} times need {times.size} quaternions")
+            values = quat.reshape(-1, 4)
+            norms = np.linalg.norm(values, axis=1)
+            bad = ~((norms >= 0.5) & (norms <= 1.5))
+            if np.any(bad):
+                raise ClipError(
+                    f"{what} quat: key {int(np.flatnonzero(bad)[0])} is not a unit quaternion "
+                    f"(length {float(norms[bad][0]):g})"
+                )
+        elif "euler" in spec:
+            euler = self._values(spec, "euler", what)
+            if euler.size != times.size * 3:
+                raise ClipError(f"{what}: {times.size} times need {times.size} euler angles")
+            values = Rotation.from_euler("XYZ", euler.reshape(-1, 3), degrees=True).as_quat()
+        else:
+            raise ClipError(f"{what}: expected 'quat' or 'euler' keys")
+        tin, tout = self._tangents(spec, what, values.size)
+        try:
+            return Track(times, values, interp, tin, tout)
+        except ClipError as exc:
+            raise ClipError(f"{what}: {exc}") from None
 
-def _vector_track(spec: Any, default: Interpolation, width: int, what: str) -> Track:
-    times, interp = _common(spec, default, what)
-    if "values" not in spec:
-        raise ClipError(f"{what}: expected 'values'")
-    values = _array(spec["values"], f"{what} values")
-    if values.size != times.size * width:
-        raise ClipError(
-            f"{what}: {times.size} times need {times.size * width} numbers, got {values.size}"
-        )
-    tin, tout = _tangents(spec, what)
-    return Track(times, values.reshape(-1, width), interp, tin, tout)
+    def vector(self, spec: Any, width: int, what: str) -> Track:
+        times, interp = self._common(spec, what, _VECTOR_KEYS)
+        if "values" not in spec:
+            raise ClipError(f"{what}: expected 'values'")
+        values = self._values(spec, "values", what)
+        if values.size != times.size * width:
+            raise ClipError(
+                f"{what}: {times.size} times need {times.size * width} numbers, got {values.size}"
+            )
+        tin, tout = self._tangents(spec, what, values.size)
+        try:
+            return Track(times, values.reshape(-1, width), interp, tin, tout)
+        except ClipError as exc:
+            raise ClipError(f"{what}: {exc}") from None

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-from woz_app.errors import WozError
+from woz_app.errors import InputLimitError, WozError
 
-__all__ = ["BehaviourError", "ClipError", "MotionError"]
+__all__ = ["BehaviourError", "BehaviourLimitError", "ClipError", "MotionError"]
+
+_MESSAGE_MAX = 1000
+"""Longest message a :class:`BehaviourError` keeps (a long list of names is cut)."""
 
 
 class MotionError(WozError, ValueError):
@@ -45,4 +48,16 @@ class BehaviourError(MotionError):
         if attribute is not None:
             where.append(f"attribute '{attribute}'")
         self.detail = message
-        super().__init__(": ".join([" ".join(where), message]) if where else message)
+        text = ": ".join([" ".join(where), message]) if where else message
+        text = "".join(c if c.isprintable() else "?" for c in text)  # always one line
+        if len(text) > _MESSAGE_MAX:
+            text = text[: _MESSAGE_MAX - 1] + "…"
+        super().__init__(text)
+
+
+class BehaviourLimitError(BehaviourError, InputLimitError):
+    """A behaviour file is larger, deeper or builds more than a limit of :mod:`woz_app.limits`.
+
+    Both a :class:`BehaviourError` (with file and line) and an
+    :class:`~woz_app.errors.InputLimitError`; the message names the limit and how to raise it.
+    """

@@ -81,8 +81,9 @@ class ClipLoaders:
         """The suffixes a loader is registered for."""
         return frozenset(self._loaders)
 
-    def load(self, src: str | Path, base_dir: str | Path | None = None) -> ClipData:
-        """Load ``src`` (``path`` or ``path#clip``), resolving it against ``base_dir``."""
+    @staticmethod
+    def split(src: str | Path, base_dir: str | Path | None = None) -> tuple[Path, str | None]:
+        """Split ``path#clip`` into the path (joined to ``base_dir`` when relative) and clip."""
         text = str(src)
         fragment: str | None = None
         if "#" in text:
@@ -91,6 +92,11 @@ class ClipLoaders:
         path = Path(text)
         if not path.is_absolute() and base_dir is not None:
             path = Path(base_dir) / path
+        return path, fragment
+
+    def load(self, src: str | Path, base_dir: str | Path | None = None) -> ClipData:
+        """Load ``src`` (``path`` or ``path#clip``), resolving it against ``base_dir``."""
+        path, fragment = self.split(src, base_dir)
         key = (str(path.resolve()), fragment)
         if self._cache is not None and key in self._cache:
             return self._cache[key]

@@ -6,8 +6,9 @@ included): the distance of frames ``i`` and ``j`` is the RMS, over the joints th
 of the geodesic joint-angle difference (the norm of ``log(qᵢ⁻¹·qⱼ)``), averaged over a window of
 ``window`` seconds centred on the two frames, in **degrees**.  Local minima of that distance
 below ``threshold`` are the transitions (within one clip, pairs closer than ``min_gap``
-seconds are not).  A transition from clip A at time ``s`` to clip B at time ``d`` cross-fades
-(smoothstep, ``blend`` seconds) from A continuing after ``s`` into B starting at ``d``.
+seconds are not); of minima closer than ``min_gap`` in both times only the best is kept.  A
+transition from clip A at time ``s`` to clip B at time ``d`` cross-fades (smoothstep,
+``blend`` seconds) from A continuing after ``s`` into B starting at ``d``.
 
 Playing: the graph walks from the start of the first clip.  At each transition point the walk
 either continues in the current clip or takes one of the transitions from there:
@@ -42,7 +43,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
@@ -56,11 +57,12 @@ from woz_app.motion.clip import ClipData
 from woz_app.motion.errors import MotionError
 from woz_app.motion.keyframes import Keyframes
 from woz_app.motion.pca import sample_frames
-from woz_app.motion.pose import ChannelLayout, FloatArray, Pose
+from woz_app.motion.pose import BoolArray, ChannelLayout, FloatArray, Pose
 
 __all__ = ["MotionGraph", "Transition", "find_transitions"]
 
 GraphMode = Literal["random", "event"]
+IntArray = npt.NDArray[np.int64]
 
 
 @dataclass(frozen=True)
@@ -97,17 +99,120 @@ def _frame_distances(
     return result
 
 
-def _windowed(d2: FloatArray, half: int) -> FloatArray:
-    """Average ``d2`` along diagonals over ``2·half + 1`` frames; ``inf`` where incomplete."""
-    n, m = d2.shape
-    out = np.full((n, m), np.inf)
-    if n <= 2 * half or m <= 2 * half:
+class _Distances:
+    """The windowed distances of two clips' frames, computed a band of rows at a time.
+
+    ``rows(w0, w1)`` is rows ``w0:w1`` of the ``(n, m)`` matrix whose entry ``(i, j)`` is the
+    mean of the frame distances along the diagonal window of ``2·half + 1`` frames centred on
+    ``(i, j)``, ``inf`` where the window is incomplete.  Memory is that of the band.
+    """
+
+    def __init__(
+        self,
+        ra: FloatArray,
+        rb: FloatArray,
+        joints: npt.NDArray[np.intp],
+        weights: FloatArray,
+        half: int,
+    ) -> None:
+        self.ra, self.rb, self.joints, self.weights, self.half = ra, rb, joints, weights, half
+        self.n, self.m = ra.shape[0], rb.shape[0]
+
+    def rows(self, w0: int, w1: int) -> FloatArray:
+        n, m, half = self.n, self.m, self.half
+        out = np.full((w1 - w0, m), np.inf)
+        lo, hi = max(w0, half), min(w1, n - half)
+        if hi <= lo or m <= 2 * half:
+            return out
+        d2 = _frame_distances(self.ra[lo - half : hi + half], self.rb, self.joints, self.weights)
+        acc = np.zeros((hi - lo, m - 2 * half))
+        for k in range(2 * half + 1):
+            acc += d2[k : k + hi - lo, k : k + m - 2 * half]
+        out[lo - w0 : hi - w0, half : m - half] = acc / (2 * half + 1)
         return out
-    acc = np.zeros((n - 2 * half, m - 2 * half))
-    for k in range(2 * half + 1):
-        acc += d2[k : n - 2 * half + k, k : m - 2 * half + k]
-    out[half : n - half, half : m - half] = acc / (2 * half + 1)
-    return out
+
+
+_BAND_CELLS = 2_000_000
+"""Matrix entries computed at once (a band of rows): bounds the memory of the analysis."""
+
+
+def _minima(
+    dist: _Distances,
+    limit: float,
+    keep: Callable[[IntArray, IntArray], BoolArray],
+    band_cells: int = _BAND_CELLS,
+) -> tuple[IntArray, FloatArray]:
+    """Flat indices ``i·m + j`` (ascending) and values of the local minima ``<= limit``.
+
+    A local minimum is no larger than any of its 8 neighbours (a flat valley: all of it);
+    ``keep(i, j)`` filters them, a band of about ``band_cells`` entries at a time, before
+    they are stored.
+    """
+    n, m = dist.n, dist.m
+    band = max(1, band_cells // max(m, 1))
+    flats: list[IntArray] = []
+    values: list[FloatArray] = []
+    for r0 in range(0, n, band):
+        r1 = min(n, r0 + band)
+        w0, w1 = max(0, r0 - 1), min(n, r1 + 1)  # one row either side for the 3×3 minimum
+        d = dist.rows(w0, w1)
+        core = d[r0 - w0 : r1 - w0]
+        low = minimum_filter(d, size=3, mode="nearest")[r0 - w0 : r1 - w0]
+        ii, jj = np.nonzero((core == low) & (core <= limit))
+        ii = ii.astype(np.int64) + r0
+        jj = jj.astype(np.int64)
+        ok = keep(ii, jj)
+        ii, jj = ii[ok], jj[ok]
+        flats.append(ii * m + jj)
+        values.append(d[ii - w0, jj])
+    return np.concatenate(flats), np.concatenate(values)
+
+
+def _pair_filter(
+    rate: float, blend: float, end_a: float, end_b: float, min_gap: float | None
+) -> Callable[[IntArray, IntArray], BoolArray]:
+    """Return ``keep(i, j)``: frames a blend fits after, not closer than ``min_gap`` (if given)."""
+
+    def keep(i: IntArray, j: IntArray) -> BoolArray:
+        s, t = i / rate, j / rate
+        ok: BoolArray = (s + blend <= end_a + 1e-9) & (t + blend <= end_b + 1e-9)
+        if min_gap is not None:
+            ok &= ~(np.abs(s - t) < min_gap)
+        return ok
+
+    return keep
+
+
+def _gap_frames(min_gap: float, rate: float) -> int:
+    """Return the largest frame offset ``k`` with ``k < min_gap · rate`` (``-1``: none)."""
+    return math.ceil(min_gap * rate - 1e-9) - 1
+
+
+def _suppress(order: IntArray, m: int, n: int, gap: int) -> list[int]:
+    """Greedy non-minimum suppression: the kept positions of ``order`` (best first).
+
+    ``order`` holds flat indices ``i·m + j`` of candidates, best first.  A candidate is kept
+    unless a kept one lies within ``gap`` frames of it in both ``i`` and ``j``.  A boolean
+    grid marks the suppressed entries, so each candidate costs O(1): candidates are looked
+    up a chunk at a time and only those still free are visited one by one.
+    """
+    if gap < 0:
+        return list(range(order.size))
+    suppressed = np.zeros((n, m), dtype=np.bool_)
+    flat_view = suppressed.reshape(-1)
+    marked = flat_view.data  # a memoryview: fast scalar reads of the grid
+    kept: list[int] = []
+    chunk = 4096
+    for start in range(0, order.size, chunk):
+        block = order[start : start + chunk]
+        free = np.flatnonzero(~flat_view[block])
+        for k, f in zip(free.tolist(), block[free].tolist(), strict=True):
+            if marked[f]:
+                continue
+            i, j = divmod(f, m)
+            kept.append(start + k)
+            suppressed[max(0, i - gap) : i + gap + 1, max(0, j - gap) : j + gap + 1] = True
+    return kept
 
 
 def find_transitions(
@@ -124,6 +229,12 @@ def find_transitions(
 
     ``joint_weights`` (joint name → weight ≥ 0, default 1 for every joint) weights each joint's
     squared angle in the distance, e.g. more for the hips and spine than for the fingers.
+
+    Of local minima closer than ``min_gap`` (fewer than ``min_gap · rate`` frames) in both
+    clip times only the best is kept, greedily from the lowest distance (ties: earlier source
+    frame, then earlier target frame); a flat valley gives transitions ``min_gap`` apart.
+    Cost: memory of a band of the distance matrix plus the minima, time ``O(F² · joints)``
+    for the distances of ``F`` frames and ``O(k log k)`` for ``k`` minima.
     """
     layout, rots, _, jmask, _ = sample_frames(clips, rate)
     joints = np.flatnonzero(jmask)
@@ -139,28 +250,26 @@ def find_transitions(
         raise MotionError("MotionGraph: the clips define no joint rotations to compare")
     half = max(0, round(window * rate / 2.0))
     limit = math.radians(threshold) ** 2
+    gap = _gap_frames(min_gap, rate)
     found: list[Transition] = []
     for a, ra in enumerate(rots):
         for b, rb in enumerate(rots):
-            d = _windowed(_frame_distances(ra, rb, joints, weights), half)
-            if not np.isfinite(d).any():
-                continue
-            minima = (d == minimum_filter(d, size=3, mode="nearest")) & (d <= limit)
-            candidates = sorted(
-                (float(d[i, j]), int(i), int(j)) for i, j in zip(*np.nonzero(minima), strict=True)
+            m = rb.shape[0]
+            in_pair = _pair_filter(
+                rate, blend, clips[a].duration, clips[b].duration, min_gap if a == b else None
             )
-            kept: list[tuple[float, float]] = []
-            for value, i, j in candidates:
-                s, t = i / rate, j / rate
-                if a == b and abs(s - t) < min_gap:
-                    continue
-                if s + blend > clips[a].duration + 1e-9 or t + blend > clips[b].duration + 1e-9:
-                    continue
-                # keep the best of neighbouring minima (a flat valley gives many)
-                if any(abs(s - ks) < min_gap and abs(t - kt) < min_gap for ks, kt in kept):
-                    continue
-                kept.append((s, t))
-                found.append(Transition(a, s, b, t, math.degrees(math.sqrt(value))))
+            flat, value = _minima(_Distances(ra, rb, joints, weights, half), limit, in_pair)
+            best = np.argsort(value, kind="stable")  # ties keep i, then j, ascending
+            ordered = flat[best]
+            kept = np.asarray(_suppress(ordered, m, ra.shape[0], gap), dtype=np.int64)
+            at = ordered[kept]
+            degrees = np.degrees(np.sqrt(value[best[kept]]))
+            found.extend(
+                Transition(a, i / rate, b, j / rate, dist)
+                for i, j, dist in zip(
+                    (at // m).tolist(), (at % m).tolist(), degrees.tolist(), strict=True
+                )
+            )
     found.sort(key=lambda tr: (tr.source, tr.source_time, tr.target, tr.target_time))
     return found
 

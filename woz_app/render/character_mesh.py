@@ -28,6 +28,7 @@ from __future__ import annotations
 import io
 import logging
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,7 @@ from woz_app.character.animation import animated_state
 from woz_app.character.character_file import load_character
 from woz_app.character.deform import Deformer
 from woz_app.character.model import Character, Material
+from woz_app.limits import Limits, current_limits
 from woz_app.motion import Pose
 
 __all__ = ["CharacterMesh", "bundled_character_path", "load_character_drawable"]
@@ -64,12 +66,28 @@ def _texture(material: Material) -> pyrender.Texture | None:
     tex = material.base_color_texture
     if tex is None:
         return None
-    try:
-        from PIL import Image
+    from PIL import Image
 
-        with Image.open(io.BytesIO(tex.data)) as img:
-            rgba = np.asarray(img.convert("RGBA"), dtype=np.uint8)
-    except (OSError, ValueError) as exc:
+    limit = current_limits().max_image_pixels
+    try:
+        with warnings.catch_warnings():
+            # the pixel limit below is the policy; PIL's own bomb warning would only repeat it
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(io.BytesIO(tex.data)) as img:
+                width, height = img.size
+                if width * height > limit:
+                    _log.warning(
+                        "texture %s not decoded: %dx%d pixels, more than the limit "
+                        "max_image_pixels=%d; %s",
+                        tex.name,
+                        width,
+                        height,
+                        limit,
+                        Limits.how_to_raise("max_image_pixels"),
+                    )
+                    return None
+                rgba = np.asarray(img.convert("RGBA"), dtype=np.uint8)
+    except (OSError, ValueError, Image.DecompressionBombError) as exc:
         _log.warning("texture %s not decoded: %s", tex.name, exc)
         return None
     if material.alpha_mode == "MASK":

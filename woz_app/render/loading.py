@@ -8,6 +8,10 @@ none is bundled, the :class:`~woz_app.render.figure.PrimitiveFigure` stands in.
 
 :func:`pose_for` gives the pose a one-off frame shows: the rest pose, or a clip's pose at a
 time when the drawable offers ``clip_pose(name: str, time_s: float) -> Pose``.
+
+:func:`load_drawable_or_stand_in` never fails on a character: a file that cannot be loaded is
+reported (one line) and the stand-in figure is drawn instead, as ``woz-app render`` and the
+desk do.
 """
 
 from __future__ import annotations
@@ -17,12 +21,13 @@ import logging
 from collections.abc import Callable
 from pathlib import Path
 
+from woz_app.errors import WozError
 from woz_app.motion import Pose
 from woz_app.render.errors import RenderError
 from woz_app.render.figure import PrimitiveFigure
 from woz_app.render.scene import Drawable
 
-__all__ = ["DrawableFactory", "load_drawable", "pose_for"]
+__all__ = ["DrawableFactory", "load_drawable", "load_drawable_or_stand_in", "pose_for"]
 
 _log = logging.getLogger(__name__)
 
@@ -55,6 +60,22 @@ def load_drawable(path: Path | None = None) -> Drawable:
     if path is not None:
         raise RenderError(f"cannot load {path}: character loading is not available in this build")
     return PrimitiveFigure()
+
+
+def load_drawable_or_stand_in(
+    path: Path | None, report: Callable[[str], object]
+) -> tuple[Drawable, bool]:
+    """Return ``(drawable, True)`` for the character at ``path``, else the stand-in figure.
+
+    A character that cannot be loaded (missing, unreadable, invalid, beyond a limit) is
+    reported with the loader's one-line message through ``report`` and
+    ``(PrimitiveFigure(), False)`` is returned.
+    """
+    try:
+        return load_drawable(path), True
+    except (WozError, OSError, ValueError) as exc:  # ValueError: numpy's LinAlgError included
+        report(f"the character cannot be loaded ({exc}); showing the stand-in figure")
+        return PrimitiveFigure(), False
 
 
 def pose_for(drawable: Drawable, clip: str | None = None, time_s: float = 0.0) -> Pose:

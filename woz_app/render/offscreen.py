@@ -17,6 +17,7 @@ import pyrender
 from PIL import Image
 
 from woz_app.render.errors import RenderError
+from woz_app.render.frame_size import check_frame_size
 from woz_app.render.scene import CharacterScene
 
 __all__ = ["OffscreenRenderer", "save_png"]
@@ -39,14 +40,14 @@ class OffscreenRenderer:
     Raises
     ------
     RenderError
-        If no GL context can be created (no EGL, no driver).
+        If no GL context can be created (no EGL, no driver), or the size is out of the bounds
+        of :func:`~woz_app.render.frame_size.check_frame_size`.
     """
 
     def __init__(
         self, width_px: int, height_px: int, *, supersample: int = 1, shadows: bool = True
     ) -> None:
-        if width_px < 1 or height_px < 1 or supersample < 1:
-            raise RenderError(f"bad offscreen size {width_px}x{height_px} ×{supersample}")
+        check_frame_size(width_px, height_px, supersample)
         self.width_px, self.height_px, self.supersample = width_px, height_px, supersample
         self._flags = pyrender.RenderFlags.SHADOWS_DIRECTIONAL if shadows else 0
         try:

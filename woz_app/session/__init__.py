@@ -14,6 +14,7 @@ injected one inside :class:`SessionClock`, and it imports no Qt, GL or audio.
 from __future__ import annotations
 
 from woz_app.session.clock import Clock, ClockEpoch, ManualClock, SessionClock
+from woz_app.session.encode import EncodedEvent, encode_event
 from woz_app.session.errors import (
     SessionError,
     SessionFileError,
@@ -40,22 +41,31 @@ from woz_app.session.metadata import (
     read_session_json,
     write_session_json,
 )
-from woz_app.session.reader import EventLog, LoadedSession, load_session, read_events
+from woz_app.session.reader import (
+    FALLBACK_FILE,
+    EventLog,
+    LoadedSession,
+    load_session,
+    read_events,
+)
 from woz_app.session.session import EVENTS_FILE, SESSION_FILE, Session
-from woz_app.session.writer import EventLogWriter
+from woz_app.session.writer import EventLogWriter, LogStatus
 
 __all__ = [
     "EVENTS_FILE",
     "EVENT_TYPES",
+    "FALLBACK_FILE",
     "SESSION_FILE",
     "Clock",
     "ClockEpoch",
+    "EncodedEvent",
     "Event",
     "EventLog",
     "EventLogWriter",
     "FileRef",
     "JsonValue",
     "LoadedSession",
+    "LogStatus",
     "ManualClock",
     "Session",
     "SessionClock",
@@ -66,6 +76,7 @@ __all__ = [
     "SessionStateError",
     "Source",
     "create_session_folder",
+    "encode_event",
     "error",
     "file_sha256",
     "load_session",

@@ -105,11 +105,19 @@ class Event:
 
     def __post_init__(self) -> None:
         if not isinstance(self.t, int | float) or isinstance(self.t, bool):
-            raise SessionLogError(f"event time must be a number, got {self.t!r}")
-        if not math.isfinite(self.t) or self.t < 0:
-            raise SessionLogError(f"event time must be finite and >= 0, got {self.t!r}")
-        if not self.type or not self.type.replace("_", "a").isalnum():
-            raise SessionLogError(f"event type must be an identifier, got {self.type!r}")
+            raise SessionLogError(f"event time must be a number, got {type(self.t).__name__}")
+        try:
+            shown = float(self.t)
+        except OverflowError:  # an int beyond float range
+            shown = math.inf
+        if not math.isfinite(shown) or shown < 0:
+            raise SessionLogError(f"event time must be finite and >= 0, got {shown!r}")
+        if (
+            not isinstance(self.type, str)
+            or not self.type
+            or not self.type.replace("_", "a").isalnum()
+        ):
+            raise SessionLogError(f"event type must be an identifier, got {self.type!r:.80}")
         clash = _RESERVED.intersection(self.fields)
         if clash:
             raise SessionLogError(f"event fields may not be named {sorted(clash)}")

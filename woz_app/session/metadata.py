@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
+from woz_app.errors import InputFileError, InputLimitError
+from woz_app.safe_files import parse_json, read_bytes
 from woz_app.session.clock import ClockEpoch
 from woz_app.session.errors import SessionFileError
 from woz_app.session.events import JsonValue
@@ -183,21 +185,25 @@ def write_session_json(folder: Path, data: Mapping[str, JsonValue]) -> Path:
     return target
 
 
-def read_session_json(folder: Path) -> dict[str, Any]:
-    """Return the parsed ``folder/session.json``.
+def read_session_json(folder: Path | str) -> dict[str, Any]:
+    """Return the parsed ``folder/session.json`` (at most ``max_text_mb``).
 
     Raises
     ------
     SessionFileError
-        If it is missing, unreadable or not a JSON object.
+        If it is missing, unreadable, not a regular file, too large, not UTF-8, not JSON
+        (``NaN`` and nesting deeper than ``max_json_depth`` included) or not a JSON object.
+        The message names the file and never quotes its content.
     """
-    path = folder / "session.json"
+    path = Path(folder) / "session.json"
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SessionFileError(f"cannot read {path}: {exc.strerror or exc}", path) from exc
-    except json.JSONDecodeError as exc:
-        raise SessionFileError(f"{path} is not valid JSON: {exc}", path) from exc
+        data = parse_json(
+            read_bytes(path, "max_text_mb", what="session file"), path, what="session file"
+        )
+    except (InputFileError, InputLimitError) as exc:
+        raise SessionFileError(str(exc), path) from exc
+    except ValueError as exc:
+        raise SessionFileError(f"{path}: not valid JSON ({exc})", path) from exc
     if not isinstance(data, dict):
-        raise SessionFileError(f"{path} does not hold a JSON object", path)
+        raise SessionFileError(f"{path}: does not hold a JSON object", path)
     return data

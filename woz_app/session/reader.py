@@ -1,9 +1,14 @@
 """Reading session logs back: ``events.jsonl`` and a whole session folder.
 
-The reader is forgiving exactly where a crash can leave damage and strict elsewhere: an
-incomplete **last** line (a process killed while writing it) is reported in
-:attr:`EventLog.truncated_line` and skipped; a malformed line anywhere else means the file was
+The reader is forgiving exactly where a crash can leave damage and strict elsewhere: the
+**last** non-blank line may be cut off (a process killed while writing it): when it is not
+complete JSON (or ends inside a UTF-8 character) it is reported in :attr:`EventLog.truncated_line`
+and skipped, even when blank lines follow it.  Anything else that is wrong — a malformed line
+before it, a complete line that is not a valid event, non-finite numbers (``NaN``), nesting
+deeper than ``max_json_depth``, a line longer than ``max_event_line_kb`` — means the file was
 corrupted or edited and raises :class:`~woz_app.session.errors.SessionLogError` naming the line.
+The file may be at most ``max_log_mb`` (:mod:`woz_app.limits`); a larger one, or one that is
+not a regular file, raises :class:`~woz_app.session.errors.SessionFileError`.
 """
 
 from __future__ import annotations
@@ -12,13 +17,16 @@ import json
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
+from woz_app.errors import InputFileError, InputLimitError
+from woz_app.limits import Limits, current_limits
+from woz_app.safe_files import parse_json, read_bytes
 from woz_app.session.errors import SessionFileError, SessionLogError
 from woz_app.session.events import Event
 from woz_app.session.metadata import read_session_json
 
-__all__ = ["EventLog", "LoadedSession", "load_session", "read_events"]
+__all__ = ["FALLBACK_FILE", "EventLog", "LoadedSession", "load_session", "read_events"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,11 +75,29 @@ class LoadedSession:
         The parsed ``session.json``.
     log
         The parsed ``events.jsonl``.
+    fallback
+        The parsed ``events.fallback.jsonl`` when the writer failed during the session and
+        wrote one (its first event is the ``error`` that says why), else ``None``.
     """
 
     folder: Path
     metadata: dict[str, Any]
     log: EventLog
+    fallback: EventLog | None = None
+
+    @property
+    def log_complete(self) -> bool:
+        """Whether the session closed and ``session.json`` says its log is complete.
+
+        ``False`` for a session that never closed (a crash: ``duration_s`` is missing), one
+        whose writer failed, and one with a fallback file.  Sessions written before
+        ``log_complete`` existed count as complete when they closed.
+        """
+        return (
+            "duration_s" in self.metadata
+            and self.metadata.get("log_complete", True) is True
+            and self.fallback is None
+        )
 
     @property
     def events(self) -> Sequence[Event]:
@@ -79,62 +105,103 @@ class LoadedSession:
         return self.log.events
 
 
-def read_events(path: Path) -> EventLog:
+FALLBACK_FILE: Final = "events.fallback.jsonl"
+"""Where the writer puts events it could not write to ``events.jsonl``
+(see :mod:`woz_app.session.writer`)."""
+
+
+def read_events(path: Path | str, *, limits: Limits | None = None) -> EventLog:
     """Read an ``events.jsonl`` file.
 
-    Blank lines are ignored.  The last line may be incomplete (see the module docstring).
+    Blank lines are ignored.  The last non-blank line may be incomplete (see the module
+    docstring).
 
     Raises
     ------
     SessionFileError
-        If the file cannot be read.
+        If the file cannot be read, is not a regular file or is larger than ``max_log_mb``.
     SessionLogError
-        If a line other than the last is not a valid event.
+        If a line is not a valid event (other than an incomplete last line).
     """
+    path = Path(path)
+    lim = limits if limits is not None else current_limits()
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise SessionFileError(f"cannot read {path}: {exc.strerror or exc}", path) from exc
+        data = read_bytes(path, "max_log_mb", what="session event log", limits=lim)
+    except (InputFileError, InputLimitError) as exc:
+        raise SessionFileError(str(exc), path) from exc
     raw_lines = data.split(b"\n")
-    # A file that ends in "\n" splits into [..., b""]; anything else after the last newline is
-    # a line whose write did not finish (or finished without the newline).
-    tail = raw_lines.pop()
+    last = len(raw_lines) - 1
+    while last >= 0 and not raw_lines[last].strip():
+        last -= 1
+    max_line = lim.bytes_limit("max_event_line_kb")
     events: list[Event] = []
-    for number, raw in enumerate(raw_lines, start=1):
+    truncated: str | None = None
+    for index in range(last + 1):
+        raw = raw_lines[index]
         if not raw.strip():
             continue
-        events.append(_parse(raw, number, path))
-    truncated: str | None = None
-    if tail.strip():
+        number = index + 1
+        if len(raw) > max_line + 1:  # the writer never writes longer lines (+1: a "\r")
+            raise SessionLogError(
+                f"{path}:{number}: the line has {len(raw) / 1024:.0f} KiB, more than the limit "
+                f"max_event_line_kb={lim.max_event_line_kb}; "
+                + Limits.how_to_raise("max_event_line_kb"),
+                number,
+            )
         try:
-            events.append(_parse(tail, len(raw_lines) + 1, path))
-        except SessionLogError:
-            truncated = tail.decode("utf-8", errors="replace")
+            events.append(_parse(raw, number, path, lim, last_line=index == last))
+        except _Truncated:
+            truncated = raw.decode("utf-8", errors="replace")
     return EventLog(path=path, events=tuple(events), truncated_line=truncated)
 
 
-def load_session(folder: Path) -> LoadedSession:
-    """Read a session folder: ``session.json`` and ``events.jsonl``.
+def load_session(folder: Path | str, *, limits: Limits | None = None) -> LoadedSession:
+    """Read a session folder: ``session.json``, ``events.jsonl`` and a fallback file if any.
 
     Raises
     ------
     SessionFileError
-        If either file is missing or unreadable.
+        If ``session.json`` or ``events.jsonl`` is missing, unreadable, too large or (for
+        ``session.json``) not a JSON object; the message names the file.
     SessionLogError
-        If the log is corrupt before its last line.
+        If a log is corrupt (see :func:`read_events`).
     """
+    folder = Path(folder)
     metadata = read_session_json(folder)
-    return LoadedSession(folder=folder, metadata=metadata, log=read_events(folder / "events.jsonl"))
+    log = read_events(folder / "events.jsonl", limits=limits)
+    fallback_path = folder / FALLBACK_FILE
+    fallback = read_events(fallback_path, limits=limits) if fallback_path.exists() else None
+    return LoadedSession(folder=folder, metadata=metadata, log=log, fallback=fallback)
 
 
-def _parse(raw: bytes, number: int, path: Path) -> Event:
+class _Truncated(Exception):
+    """The last line is an incomplete write (internal signal of :func:`_parse`)."""
+
+
+def _parse(raw: bytes, number: int, path: Path, lim: Limits, *, last_line: bool) -> Event:
+    where = f"{path}:{number}"
     try:
-        record = json.loads(raw)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise SessionLogError(f"{path}:{number}: not valid JSON: {exc}", number) from exc
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        # A write cut inside a multi-byte character leaves a bad tail on the last line only.
+        if last_line and exc.end >= len(raw) - 1 and exc.reason == "unexpected end of data":
+            raise _Truncated from None
+        raise SessionLogError(
+            f"{where}: not UTF-8 text (invalid byte at offset {exc.start})", number
+        ) from None
+    try:
+        record = parse_json(text, where, what="event line", limits=lim)
+    except InputLimitError as exc:
+        raise SessionLogError(str(exc), number) from None
+    except json.JSONDecodeError as exc:
+        if last_line:
+            raise _Truncated from None
+        raise SessionLogError(f"{where}: not valid JSON ({exc})", number) from None
+    except ValueError as exc:  # NaN / Infinity, an integer too long
+        raise SessionLogError(f"{where}: {exc}", number) from None
     if not isinstance(record, dict):
-        raise SessionLogError(f"{path}:{number}: not a JSON object", number)
+        raise SessionLogError(f"{where}: not a JSON object", number)
     try:
         return Event.from_record(record, line=number)
     except SessionLogError as exc:
-        raise SessionLogError(f"{path}:{number}: {exc}", number) from exc
+        raise SessionLogError(f"{where}: {exc}", number) from exc

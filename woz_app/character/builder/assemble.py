@@ -7,11 +7,17 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.builder import bands, body, face, head
+from woz_app.character.builder import bands, body, face, head, mouth, teeth, tongue
 from woz_app.character.builder.eyes import eye_parts, tuck_lids, vertex_normals
-from woz_app.character.builder.materials import MATERIALS
+from woz_app.character.builder.materials import MATERIALS, srgb
 from woz_app.character.builder.mesher import RadialWarp, TriMesh, gradient, mesh_sdf
-from woz_app.character.builder.meshops import boundary_vertices, mirror_x, snap_border
+from woz_app.character.builder.meshops import (
+    boundary_loop,
+    boundary_vertices,
+    mirror_x,
+    refine_faces,
+    snap_border,
+)
 from woz_app.character.builder.rig import BONES, REST
 from woz_app.character.builder.weights import BONE_INDEX, finalise, labelled_weights
 from woz_app.motion.pose import FloatArray
@@ -118,10 +124,16 @@ def _head_weights(p: FloatArray, jaw: FloatArray) -> FloatArray:
 def _field_morphs(
     p: FloatArray, faces: IntArray, jaw: FloatArray, names: tuple[str, ...]
 ) -> dict[str, tuple[FloatArray, FloatArray]]:
+    return _morphs(p, faces, {name: face.field_deltas(name, p, jaw) for name in names})
+
+
+def _morphs(
+    p: FloatArray, faces: IntArray, deltas: dict[str, FloatArray]
+) -> dict[str, tuple[FloatArray, FloatArray]]:
+    """Return ``name → (position deltas, normal deltas)``; normals follow the moved faces."""
     n0 = vertex_normals(p, faces) if faces.size else np.zeros_like(p)
     out = {}
-    for name in names:
-        d = face.field_deltas(name, p, jaw)
+    for name, d in deltas.items():
         if faces.size:
             dn = vertex_normals(p + d, faces) - n0
         else:
@@ -129,6 +141,13 @@ def _field_morphs(
         dn[np.linalg.norm(d, axis=1) < 1e-7] = 0.0
         out[name] = (d, dn)
     return out
+
+
+def _mouth_region(m: TriMesh) -> npt.NDArray[np.bool_]:
+    """Faces of the lips and round them (refined once more than the rest of the face)."""
+    c = m.positions[m.faces].mean(axis=1)
+    d = (c - np.array([0.0, head.MOUTH_Y, 0.072])) / np.array([0.034, 0.016, 0.024])
+    return np.asarray((np.einsum("ij,ij->i", d, d) < 1.0) & (c[:, 2] > 0.045))
 
 
 def _head_pieces() -> list[Piece]:
@@ -142,21 +161,44 @@ def _head_pieces() -> list[Piece]:
     box = lo + np.stack([gx.ravel(), gy.ravel(), gz.ravel()], axis=1) * (hi - lo)
     cu = warp.inverse(box)
     axes = [np.arange(cu.min(0)[i], cu.max(0)[i] + coarse, coarse) for i in range(3)]
+    # a grid symmetric about x = 0 meshes the mirror-symmetric face symmetrically
+    k = int(np.ceil(np.abs(cu[:, 0]).max() / coarse))
+    axes[0] = (np.arange(-k, k + 1) + 0.5) * coarse
     m = mesh_sdf(part.field, axes[0], axes[1], axes[2], warp=warp)
+    m = refine_faces(m, part.field, _mouth_region(m))
     # the lips are their own primitive with a crisp border snapped onto the vermilion line
     labels = (head.lip_region(m.positions[m.faces].mean(axis=1)) > 0.0).astype(np.int64)
     border = boundary_vertices(m.faces, labels, 0, 1)
     snap_border(m, part.field, border, head.lip_region, max_step=0.0006, iterations=4)
-    n_faces = m.faces.shape[0]
-    face.cut_mouth(m)
-    labels = labels[face.kept_faces(n_faces, m)]
+    slit = face.cut_mouth(m)
+    labels = labels[slit.kept]
     _orbit_normals(m)
-    p = m.positions
-    jaw = face.jaw_mask(p)
+    skin = m.positions
+    sided = slit.mask_points(skin)
+    skin_jaw = face.jaw_mask(sided)
+    skin_up = face.upper_lip(sided)
+    # the mouth cavity continues the skin through the slit: one closed surface
+    loop = boundary_loop(m.faces)
+    bag = mouth.mouth_bag(skin[loop], skin_jaw[loop], skin_up[loop])
+    index = np.concatenate([loop, skin.shape[0] + np.arange(bag.positions.shape[0])])
+    p = np.concatenate([skin, bag.positions])
+    faces = np.concatenate([m.faces, index[bag.faces]])
+    # the cavity's normals are the mesh's; the slit's border takes the mesh's too, so the lip
+    # edge shades as the rounded edge it is between the outer and the inner lip
+    mesh_normals = vertex_normals(p, faces)
+    normals = np.concatenate([m.normals, mesh_normals[skin.shape[0] :]])
+    normals[loop] = mesh_normals[loop]
+    labels = np.concatenate([labels, np.where(bag.lips, 1, 2)])
+    jaw = np.concatenate([skin_jaw, bag.jaw])
+    up = np.concatenate([skin_up, bag.up])
+    mesh = TriMesh(p, normals, faces)
     joints, weights = finalise(_head_weights(p, jaw))
-    morphs = _field_morphs(p, m.faces, jaw, face.MORPHS)
-    colors = {0: head_colors(p), 1: lip_colors(p)}
-    return [Piece("head", "face", m, labels, ("head", "head"), joints, weights, morphs, colors)]
+    deltas = {name: face.field_deltas(name, p, jaw, up) for name in face.MORPHS}
+    morphs = _morphs(p, faces, deltas)
+    shade = np.concatenate([np.full(skin.shape[0], -1.0), bag.shade])
+    colors = {0: head_colors(p), 1: lip_colors(p, shade), 2: cavity_colors(p, shade)}
+    materials = ("head", "head", "mouth")
+    return [Piece("head", "face", mesh, labels, materials, joints, weights, morphs, colors)]
 
 
 def _orbit_normals(m: TriMesh) -> None:
@@ -173,13 +215,41 @@ def _orbit_normals(m: TriMesh) -> None:
     m.normals[near] = g / np.maximum(np.linalg.norm(g, axis=1), 1e-12)[:, None]
 
 
-def lip_colors(p: FloatArray) -> FloatArray:
-    """Return the lips' vertex colours: darker into the mouth line and at the corners."""
+def lip_colors(p: FloatArray, shade: FloatArray | None = None) -> FloatArray:
+    """Return the lips' vertex colours: darker into the mouth line and at the corners.
+
+    Where ``shade`` (per vertex) is not negative, it replaces the shading (the inner lips,
+    which darken into the mouth).
+    """
     lips = np.asarray(MATERIALS["lips"].color)
     inner = _ss(0.0, 0.0045, np.abs(p[:, 1] - head.MOUTH_Y))
     corner = _ss(0.6 * head.MOUTH_HALF_WIDTH, head.MOUTH_HALF_WIDTH, np.abs(p[:, 0]))
-    shade = (0.78 + 0.22 * inner) * (1.0 - 0.12 * corner)
-    col = lips[None, :] * shade[:, None]
+    s = (0.78 + 0.22 * inner) * (1.0 - 0.12 * corner)
+    if shade is not None:
+        s = np.where(shade >= 0.0, shade * (1.0 - 0.12 * corner), s)
+    col = lips[None, :] * s[:, None]
+    col[:, 3] = 1.0
+    return np.asarray(col)
+
+
+CAVITY: tuple[float, float, float, float] = srgb(142, 52, 58)
+"""The colour of the mouth's walls (linear RGBA) before the darkening with depth."""
+GUMS: tuple[float, float, float, float] = srgb(206, 112, 116)
+"""The colour of the gums (linear RGBA)."""
+TONGUE: tuple[float, float, float, float] = srgb(196, 100, 104)
+"""The colour of the tongue (linear RGBA)."""
+
+
+def cavity_colors(p: FloatArray, shade: FloatArray) -> FloatArray:
+    """Return the cavity's vertex colours: lip red at the inner lips, dark red deeper.
+
+    ``shade`` is each vertex's brightness (the cavity's rings); negative on the skin.
+    """
+    lips = np.asarray(MATERIALS["lips"].color)
+    wall = np.asarray(CAVITY)
+    s = np.maximum(shade, 0.0)
+    to_wall = _ss(0.5, 0.3, s)[:, None]
+    col = (lips * (1.0 - to_wall) + wall * to_wall) * s[:, None]
     col[:, 3] = 1.0
     return np.asarray(col)
 
@@ -275,56 +345,71 @@ def _eye_pieces() -> list[Piece]:
     return out
 
 
+def _depth_shade(p: FloatArray) -> FloatArray:
+    """Brightness of the inside of the mouth by depth: 1 behind the lips, dim at the back."""
+    return np.asarray(0.3 + 0.7 * _ss(0.034, 0.062, p[:, 2]))
+
+
 def _mouth_pieces() -> list[Piece]:
+    """Return the teeth with their gums (upper on the head, lower on the jaw) and the tongue."""
     out: list[Piece] = []
-    for lower in (False, True):
-        t = face.teeth_mesh(lower)
-        n = t.positions.shape[0]
-        jaw = np.full(n, 1.0 if lower else 0.0)
-        bone = "jaw" if lower else "head"
+    for name in ("upper", "lower"):
+        ts = teeth.teeth_set(name)
+        m = ts.mesh
+        n = m.positions.shape[0]
+        share = np.full(n, 1.0 if name == "lower" else 0.0)
+        bone = "jaw" if name == "lower" else "head"
         j, w = finalise(_dense(n, {bone: np.ones(n)}))
-        morphs = {}
-        for name in face.MORPHS:
-            d = face._jaw(t.positions, _JAW_DEG.get(name, 0.0), jaw)
-            morphs[name] = (d, np.zeros_like(d))
+        # a rigid turn of at most 13°: the normals' change is left out (it barely shows on
+        # the small, bright crowns and would add a fifth to the file)
+        morphs = {
+            nm: (face.jaw_deltas(nm, m.positions, share), np.zeros_like(m.positions))
+            for nm in face.MORPHS
+        }
+        depth = _depth_shade(m.positions)
+        # the biting edge is a little translucent, the neck of the crown a little yellow
+        edge = 0.86 + 0.14 * _ss(0.0, 0.0025, ts.crown_height)
+        enamel = np.stack([edge, edge, edge + 0.06 * (1.0 - edge), np.ones(n)], axis=1)
+        enamel[:, :3] *= depth[:, None]
+        gums = np.tile(np.asarray(GUMS), (n, 1))
+        gums[:, :3] *= depth[:, None]
         out.append(
             Piece(
-                "teeth_lower" if lower else "teeth_upper",
+                f"teeth_{name}",
                 "face",
-                t,
-                np.zeros(t.faces.shape[0], dtype=np.int64),
-                ("teeth",),
+                m,
+                ts.gum.astype(np.int64),
+                ("teeth", "mouth"),
                 j,
                 w,
                 morphs,
+                {0: np.clip(enamel, 0.0, 1.0), 1: gums},
             )
         )
-    c = face.cavity_mesh()
-    n = c.positions.shape[0]
-    jaw = 0.7 * (1.0 - face.upper_lip(c.positions))
-    j, w = finalise(_dense(n, {"jaw": jaw, "head": 1.0 - jaw}))
-    morphs = {}
-    for name in face.MORPHS:
-        d = face._jaw(c.positions, _JAW_DEG.get(name, 0.0), jaw)
-        morphs[name] = (d, np.zeros_like(d))
+    t = tongue.tongue()
+    m = t.mesh
+    n = m.positions.shape[0]
+    j, w = finalise(_dense(n, {"jaw": np.ones(n)}))
+    ones = np.ones(n)
+    deltas = {nm: face.jaw_deltas(nm, m.positions, ones) for nm in face.MORPHS}
+    for nm in face.TONGUE_MORPHS:
+        deltas[nm] = deltas[nm] + tongue.tongue_deltas(nm, t)
+    col = np.tile(np.asarray(TONGUE), (n, 1))
+    col[:, :3] *= (_depth_shade(m.positions) * (0.62 + 0.38 * _ss(-0.6, 0.8, t.side)))[:, None]
     out.append(
         Piece(
-            "mouth", "face", c, np.zeros(c.faces.shape[0], dtype=np.int64), ("mouth",), j, w, morphs
+            "tongue",
+            "face",
+            m,
+            np.zeros(m.faces.shape[0], dtype=np.int64),
+            ("mouth",),
+            j,
+            w,
+            _morphs(m.positions, m.faces, deltas),
+            {0: col},
         )
     )
     return out
-
-
-_JAW_DEG = {
-    "aa": 13.0,
-    "ih": 4.0,
-    "ee": 3.0,
-    "oh": 9.0,
-    "ou": 4.0,
-    "happy": 1.5,
-    "surprised": 8.0,
-    "lipBite": 1.0,
-}
 
 
 def _band_pieces() -> list[Piece]:

@@ -1,4 +1,4 @@
-"""The face rig: mouth slit, teeth, mouth cavity, brows and the morph target fields.
+"""The face rig: mouth slit, brows, the jaw and the morph target fields.
 
 Morph targets are displacement *fields* of the rest position (metres), so every face piece
 (skin, lips, brows, teeth, lids) that lies in a region moves consistently.  The jaw opens by
@@ -7,6 +7,7 @@ rotating the points below the lip line about the jaw hinge, weighted by :func:`j
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
@@ -20,14 +21,18 @@ from woz_app.character.builder.rig import REST
 from woz_app.motion.pose import FloatArray
 
 __all__ = [
+    "JAW_DEG",
     "JAW_HINGE",
     "MORPHS",
+    "TONGUE_MORPHS",
+    "Slit",
     "brow_mesh",
-    "cavity_mesh",
     "cut_mouth",
     "field_deltas",
+    "jaw_deltas",
     "jaw_mask",
-    "teeth_mesh",
+    "lip_corners",
+    "upper_lip",
 ]
 
 MORPHS: Final[tuple[str, ...]] = (
@@ -48,8 +53,25 @@ MORPHS: Final[tuple[str, ...]] = (
     "lipBite",
     "browsUp",
     "browsConcern",
+    "tongueOut",
+    "tongueUp",
 )
 """Morph target names, in target order (VRM presets first, then custom)."""
+
+TONGUE_MORPHS: Final[tuple[str, ...]] = ("tongueOut", "tongueUp")
+"""Morphs that move only the tongue (:mod:`woz_app.character.builder.tongue`)."""
+
+JAW_DEG: Final[dict[str, float]] = {
+    "aa": 13.0,
+    "ih": 4.0,
+    "ee": 3.0,
+    "oh": 9.0,
+    "ou": 4.0,
+    "happy": 1.5,
+    "surprised": 8.0,
+    "lipBite": 1.0,
+}
+"""How far each morph opens the jaw (degrees about the jaw hinge; others keep it shut)."""
 
 JAW_HINGE: Final = np.array([0.0, 1.548, -0.008])
 
@@ -76,13 +98,27 @@ def upper_lip(p: FloatArray) -> FloatArray:
     return _ss(MOUTH_Y - b, MOUTH_Y + b, p[:, 1])
 
 
+def lip_corners(p: FloatArray) -> FloatArray:
+    """How much of the jaw's opening the lower lip gives up near the mouth corners (0..1).
+
+    The corners stay together while the middle of the mouth opens, so an open mouth is an
+    oval, not a box: along the lip line the lower lip's opening is ``sqrt(1 - (x / x_c)²)`` of
+    the middle's (``x_c`` just past the slit's end); the share falls off below the lip line
+    into the chin and behind the lips.
+    """
+    x, y, z = np.abs(p[:, 0]), p[:, 1], p[:, 2]
+    along = 1.0 - np.sqrt(np.clip(1.0 - (x / (0.93 * _W)) ** 2, 0.0, 1.0))
+    near = np.exp(-(((y - MOUTH_Y) / 0.0085) ** 2)) * _ss(0.045, 0.062, z)
+    return np.asarray(along * near)
+
+
 def jaw_mask(p: FloatArray) -> FloatArray:
     """How much each point follows the jaw (0..1)."""
     y, z = p[:, 1], p[:, 2]
     below = 1.0 - upper_lip(p)
     back = _ss(-0.04, 0.005, z)
     neck = _ss(1.405, 1.468, y + 0.4 * np.maximum(z, 0.0))
-    return np.asarray(below * back * neck)
+    return np.asarray(below * back * neck * (1.0 - lip_corners(p)))
 
 
 def _rot_x(points: FloatArray, centre: FloatArray, ang: FloatArray) -> FloatArray:
@@ -99,6 +135,15 @@ def _jaw(p: FloatArray, deg: float, mask: FloatArray) -> FloatArray:
     return _rot_x(p, JAW_HINGE, np.radians(deg) * mask) - p
 
 
+def jaw_deltas(name: str, p: FloatArray, share: FloatArray) -> FloatArray:
+    """Return morph ``name``'s jaw rotation alone (n, 3) at rest points ``p``.
+
+    For pieces inside the mouth that move only with the jaw (teeth, tongue): ``share`` is
+    each point's share of the jaw (1 on the lower teeth, 0 on the upper).
+    """
+    return _jaw(p, JAW_DEG.get(name, 0.0), share)
+
+
 def _corners(p: FloatArray, dx: float, dy: float, dz: float, s: float = 0.009) -> FloatArray:
     g = _gauss(p, (_W, MOUTH_Y, 0.066), s)
     d = np.zeros_like(p)
@@ -113,6 +158,24 @@ def _lips_forward(p: FloatArray, dz: float, squeeze: float) -> FloatArray:
     d = np.zeros_like(p)
     d[:, 2] = dz * g
     d[:, 0] = -squeeze * p[:, 0] / _W * g
+    return d
+
+
+def _lift(p: FloatArray, up: FloatArray, dy: float) -> FloatArray:
+    """Raise the middle of the upper lip by ``dy`` (m): an open mouth's top edge arches."""
+    d = np.zeros_like(p)
+    d[:, 1] = dy * up * _gauss(p, (0.0, MOUTH_Y + 0.003, 0.076), 0.011)
+    return d
+
+
+def _purse(p: FloatArray, up: FloatArray, dy: float) -> FloatArray:
+    """Draw the lips together towards the corners (m): a rounded mouth's opening is round."""
+    x, y, z = np.abs(p[:, 0]), p[:, 1], p[:, 2]
+    w = _ss(0.2 * _W, 0.8 * _W, x) * (1.0 - _ss(0.85 * _W, 1.2 * _W, x))
+    w = w * np.exp(-(((y - MOUTH_Y) / 0.007) ** 2))
+    w = w * _ss(0.05, 0.064, z)
+    d = np.zeros_like(p)
+    d[:, 1] = dy * w * ((1.0 - up) - 0.4 * up)
     return d
 
 
@@ -133,32 +196,44 @@ def _cheeks(p: FloatArray, up: float) -> FloatArray:
     return d
 
 
-def field_deltas(name: str, p: FloatArray, jaw: FloatArray) -> FloatArray:
+def field_deltas(
+    name: str, p: FloatArray, jaw: FloatArray, up: FloatArray | None = None
+) -> FloatArray:
     """Return the displacement (n, 3) of morph ``name`` at rest points ``p`` (no lid motion).
 
-    ``jaw`` is each point's jaw share (:func:`jaw_mask`, or 1 for the lower teeth).
+    ``jaw`` is each point's jaw share (:func:`jaw_mask`); ``up`` its upper-lip share
+    (default :func:`upper_lip` of ``p``).
     """
-    up = upper_lip(p)
+    up = upper_lip(p) if up is None else up
     lo = 1.0 - up
     zero = np.zeros_like(p)
-    if name in ("blink", "blinkLeft", "blinkRight"):
+    if name in ("blink", "blinkLeft", "blinkRight") or name in TONGUE_MORPHS:
         return zero
+    jd = JAW_DEG.get(name, 0.0)
     if name == "aa":
-        lift = zero.copy()
-        lift[:, 1] = 0.0012 * up * _gauss(p, (0.0, MOUTH_Y + 0.003, 0.076), 0.009)
-        return _jaw(p, 13.0, jaw) + _corners(p, -0.0015, 0.0, 0.0) + lift
+        return _jaw(p, jd, jaw) + _corners(p, -0.0015, 0.0, 0.0) + _lift(p, up, 0.0022)
     if name == "ih":
-        return _jaw(p, 4.0, jaw) + _corners(p, 0.0025, 0.0008, -0.001)
+        return _jaw(p, jd, jaw) + _corners(p, 0.0025, 0.0008, -0.001)
     if name == "ee":
-        return _jaw(p, 3.0, jaw) + _corners(p, 0.0045, 0.001, -0.002)
+        return _jaw(p, jd, jaw) + _corners(p, 0.0045, 0.001, -0.002)
     if name == "oh":
-        return _jaw(p, 9.0, jaw) + _corners(p, -0.0035, 0.0, 0.001) + _lips_forward(p, 0.0025, 0.0)
+        return (
+            _jaw(p, jd, jaw)
+            + _corners(p, -0.0045, 0.0, 0.001)
+            + _lips_forward(p, 0.0028, 0.0)
+            + _lift(p, up, 0.0016)
+            + _purse(p, up, 0.0015)
+        )
     if name == "ou":
         return (
-            _jaw(p, 4.0, jaw) + _corners(p, -0.0065, 0.0, 0.0015) + _lips_forward(p, 0.0045, 0.001)
+            _jaw(p, jd, jaw)
+            + _corners(p, -0.0085, 0.0, 0.0015)
+            + _lips_forward(p, 0.005, 0.0015)
+            + _lift(p, up, 0.0012)
+            + _purse(p, up, 0.003)
         )
     if name == "happy":
-        return _corners(p, 0.0035, 0.0042, -0.0022) + _cheeks(p, 0.0022) + _jaw(p, 1.5, jaw)
+        return _corners(p, 0.0035, 0.0042, -0.0022) + _cheeks(p, 0.0022) + _jaw(p, jd, jaw)
     if name == "relaxed":
         return _corners(p, 0.0012, 0.0016, -0.0008) + _cheeks(p, 0.0008)
     if name == "sad":
@@ -166,7 +241,7 @@ def field_deltas(name: str, p: FloatArray, jaw: FloatArray) -> FloatArray:
     if name == "angry":
         return _brows(p, -0.0035, 0.0004, 0.0018) + _corners(p, -0.001, -0.001, 0.0)
     if name == "surprised":
-        return _brows(p, 0.0055, 0.005) + _jaw(p, 8.0, jaw)
+        return _brows(p, 0.0055, 0.005) + _jaw(p, jd, jaw)
     if name == "lipsClosed":
         g = _gauss(p, (0.0, MOUTH_Y, 0.075), 0.007)
         d = zero.copy()
@@ -174,11 +249,14 @@ def field_deltas(name: str, p: FloatArray, jaw: FloatArray) -> FloatArray:
         d[:, 2] = -0.0012 * g
         return d
     if name == "lipBite":
+        # the lower lip rolls up and back under the upper incisors; the upper lip lifts a
+        # little to show them resting on it
         g = _gauss(p, (0.0, MOUTH_Y - 0.006, 0.074), 0.008)
+        gu = _gauss(p, (0.0, MOUTH_Y + 0.004, 0.074), 0.0095)
         d = zero.copy()
-        d[:, 1] = (0.0035 * lo + 0.0012 * up) * g
-        d[:, 2] = -0.0065 * lo * g
-        return d + _jaw(p, 1.0, jaw)
+        d[:, 1] = 0.0030 * lo * g + 0.0024 * up * gu
+        d[:, 2] = -0.0052 * lo * g
+        return d + _jaw(p, jd, jaw)
     if name == "browsUp":
         return _brows(p, 0.0055, 0.0055)
     if name == "browsConcern":
@@ -203,18 +281,37 @@ LOWER_LID: Final[dict[str, float]] = {"happy": 1.6, "relaxed": 0.5, "angry": 0.6
 """Multiples of the lower lid's lift each morph applies."""
 
 
-def kept_faces(n_before: int, mesh: TriMesh) -> npt.NDArray[np.bool_]:
-    """Return the mask of the faces the last :func:`cut_mouth` on ``mesh`` kept."""
-    mask = getattr(mesh, "kept", None)
-    if mask is None or mask.shape[0] != n_before:
-        return np.ones(n_before, dtype=bool)
-    return np.asarray(mask, dtype=bool)
+@dataclass(frozen=True)
+class Slit:
+    """What :func:`cut_mouth` did.
+
+    The mask of the faces it kept, the slit's edge vertices and their side (+1 on the upper
+    lip, -1 on the lower).
+    """
+
+    kept: npt.NDArray[np.bool_]
+    edge: npt.NDArray[np.int64]
+    side: FloatArray
+
+    def mask_points(self, p: FloatArray) -> FloatArray:
+        """Return ``p`` with the edge vertices moved 1.5 mm off the lip line to their side.
+
+        The lips meet (even overlap a little) at rest, so a vertex's side of the mouth is not
+        its height: evaluate :func:`jaw_mask` and :func:`upper_lip` at these points instead.
+        """
+        q = p.copy()
+        y = q[self.edge, 1]
+        q[self.edge, 1] = np.where(
+            self.side > 0.0, np.maximum(y, MOUTH_Y + 0.0015), np.minimum(y, MOUTH_Y - 0.0015)
+        )
+        return q
 
 
-def cut_mouth(mesh: TriMesh) -> None:
+def cut_mouth(mesh: TriMesh) -> Slit:
     """Remove the triangles that straddle the lip line, opening the mouth slit (in place).
 
-    The mask of kept faces is left in ``mesh.kept`` (see :func:`kept_faces`).
+    The slit's edge vertices are brought to the lip line, where the lips meet with 0.4 mm of
+    overlap (the upper edge just below the lower one), so the closed mouth shows no gap.
     """
     p = mesh.positions
     f = mesh.faces
@@ -224,76 +321,13 @@ def cut_mouth(mesh: TriMesh) -> None:
     straddle = (y.max(axis=1) > MOUTH_Y) & (y.min(axis=1) < MOUTH_Y)
     cut = straddle & (x < 0.93 * _W) & (z > 0.055)
     mesh.faces = f[~cut]
-    mesh.kept = ~cut  # type: ignore[attr-defined]
-    # close the lips at rest: bring the slit's edge vertices to the lip line
     edge = np.unique(f[cut])
+    side = np.where(p[edge, 1] > MOUTH_Y, 1.0, -1.0)
     xe = np.abs(p[edge, 0])
     pull = np.clip((0.98 * _W - xe) / (0.1 * _W), 0.0, 1.0)
-    target = MOUTH_Y + np.sign(p[edge, 1] - MOUTH_Y) * 0.00025
+    target = MOUTH_Y - side * 0.0002
     p[edge, 1] += (target - p[edge, 1]) * pull
-
-
-def teeth_mesh(lower: bool) -> TriMesh:
-    """Return an arc of teeth behind the lips (upper follows the head, lower the jaw)."""
-    ang = np.linspace(-0.95, 0.95, 21)
-    rows = np.linspace(0.0, 1.0, 4)
-    rad = 0.0235
-    cz = 0.037
-    top, bot = (
-        (MOUTH_Y - 0.0035, MOUTH_Y - 0.0125) if lower else (MOUTH_Y + 0.0115, MOUTH_Y + 0.003)
-    )
-    pts = []
-    for layer, dr in enumerate((0.0, -0.004)):
-        for r in rows:
-            y = top + (bot - top) * r
-            for a in ang:
-                pts.append((np.sin(a) * (rad + dr) * 1.05, y, cz + np.cos(a) * (rad + dr)))
-        del layer
-    pos = np.asarray(pts)
-    n_a = ang.size
-    faces = []
-    for layer in range(2):
-        base = layer * rows.size * n_a
-        for i in range(rows.size - 1):
-            for j in range(n_a - 1):
-                a = base + i * n_a + j
-                faces.append((a, a + 1, a + n_a))
-                faces.append((a + 1, a + n_a + 1, a + n_a))
-    f = np.asarray(faces, dtype=np.int64)
-    fn = np.cross(pos[f[:, 1]] - pos[f[:, 0]], pos[f[:, 2]] - pos[f[:, 0]])
-    out = pos[f].mean(axis=1) - np.array([0.0, 0.0, cz])
-    out[:, 1] = 0.0
-    half = f.shape[0] // 2
-    sign = np.ones(f.shape[0])
-    sign[half:] = -1.0
-    bad = np.einsum("ij,ij->i", fn, out) * sign < 0
-    f[bad] = f[bad][:, ::-1]
-    return TriMesh(pos, vertex_normals(pos, f), f)
-
-
-def cavity_mesh() -> TriMesh:
-    """Return a dark ellipsoid behind the lips, seen through the open mouth."""
-    n_lat, n_lon = 10, 20
-    th = np.linspace(0.05, np.pi - 0.05, n_lat)
-    ph = np.linspace(0.0, 2.0 * np.pi, n_lon, endpoint=False)
-    tt, pp = np.meshgrid(th, ph, indexing="ij")
-    d = np.stack([np.sin(tt) * np.cos(pp), np.cos(tt), np.sin(tt) * np.sin(pp)], axis=-1)
-    d = d.reshape(-1, 3)
-    c = np.array([0.0, MOUTH_Y - 0.004, 0.03])
-    r = np.array([0.024, 0.017, 0.028])
-    pos = c + d * r
-    faces = []
-    for i in range(n_lat - 1):
-        for j in range(n_lon):
-            a = i * n_lon + j
-            b = i * n_lon + (j + 1) % n_lon
-            faces.append((a, a + n_lon, b))
-            faces.append((b, a + n_lon, b + n_lon))
-    f = np.asarray(faces, dtype=np.int64)
-    fn = np.cross(pos[f[:, 1]] - pos[f[:, 0]], pos[f[:, 2]] - pos[f[:, 0]])
-    bad = np.einsum("ij,ij->i", fn, pos[f].mean(axis=1) - c) < 0
-    f[bad] = f[bad][:, ::-1]
-    return TriMesh(pos, vertex_normals(pos, f), f)
+    return Slit(~cut, edge.astype(np.int64), side)
 
 
 def brow_mesh(skin: S.SDF, side: float) -> TriMesh:

@@ -39,7 +39,7 @@ MATERIALS: dict[str, MaterialSpec] = {
         MaterialSpec("irisRing", srgb(46, 56, 44), 0.25),
         MaterialSpec("pupil", srgb(8, 8, 8), 0.2),
         MaterialSpec("teeth", srgb(232, 226, 210), 0.35),
-        MaterialSpec("mouth", srgb(96, 40, 42), 0.6),
+        MaterialSpec("mouth", (1.0, 1.0, 1.0, 1.0), 0.5),  # coloured by COLOR_0
         MaterialSpec("sweater", srgb(52, 96, 122), 0.92),
         MaterialSpec("trousers", srgb(58, 58, 68), 0.85),
         MaterialSpec("shoes", srgb(72, 46, 34), 0.5),

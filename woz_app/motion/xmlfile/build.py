@@ -18,9 +18,10 @@ from typing import Any
 import numpy as np
 
 from woz_app.errors import WozError
+from woz_app.limits import Limits, current_limits
 from woz_app.motion.base import Motion
 from woz_app.motion.clip import ClipData
-from woz_app.motion.errors import BehaviourError
+from woz_app.motion.errors import BehaviourError, BehaviourLimitError
 from woz_app.motion.keyframes import ClipLoaders
 from woz_app.motion.params import Random, normal, uniform
 from woz_app.motion.pose import ChannelLayout
@@ -151,6 +152,28 @@ class Builder:
         if not isinstance(out, Signal):
             raise self.doc.error("expected a signal here", node)
         return out
+
+    def check_analysis(self, node: Node, clips: list[Motion], rate: float) -> None:
+        """Refuse clips that sampled at ``rate`` Hz give more than ``max_analysis_frames``.
+
+        The frames are counted as :func:`~woz_app.motion.pca.sample_frames` samples them, so
+        a motion graph (whose cost grows with the square of the frames) or a PCA is refused
+        before any work.
+        """
+        most = current_limits().max_analysis_frames
+        total = 0.0
+        for clip in clips:
+            if math.isfinite(clip.duration):
+                total += max(2.0, math.floor(min(clip.duration * rate, 1e18) + 1e-9) + 1.0)
+        if total > most:
+            raise BehaviourLimitError(
+                f"its clips sampled at {rate:g} Hz give {total:.0f} frames, more than the limit "
+                f"max_analysis_frames={most}; " + Limits.how_to_raise("max_analysis_frames"),
+                file=self.doc.file,
+                line=node.line,
+                element=node.tag,
+                attribute="rate",
+            )
 
     def children(self, node: Node) -> list[Motion]:
         """Return the node's motion children, built in order."""

@@ -12,15 +12,18 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from woz_app.motion.errors import BehaviourError
+from woz_app.limits import Limits, current_limits
+from woz_app.motion.errors import BehaviourError, BehaviourLimitError
 from woz_app.motion.names import HUMANOID_BONES
 from woz_app.motion.xmlfile.schema import Attr, Node, SpecError, TagSpec
 from woz_app.motion.xmlfile.tree import XmlElement
 from woz_app.motion.xmlfile.values import (
     Binding,
+    RandomValue,
     ValueSyntaxError,
     parse_binding,
     parse_random,
+    shown,
 )
 
 __all__ = ["ROOT_TAG", "USE_TAG", "Document", "reachable", "validate"]
@@ -77,15 +80,26 @@ class Document:
         )
 
 
-def validate(root: XmlElement, specs: Mapping[str, TagSpec], file: str | None) -> Document:
-    """Check ``root`` against ``specs`` and return the validated :class:`Document`."""
-    return _Validator(specs, file).document(root)
+def validate(
+    root: XmlElement,
+    specs: Mapping[str, TagSpec],
+    file: str | None,
+    *,
+    limits: Limits | None = None,
+) -> Document:
+    """Check ``root`` against ``specs`` and return the validated :class:`Document`.
+
+    ``limits`` (default: :func:`~woz_app.limits.current_limits`) bounds the times and
+    durations attributes give (``max_duration_s``).
+    """
+    return _Validator(specs, file, limits or current_limits()).document(root)
 
 
 class _Validator:
-    def __init__(self, specs: Mapping[str, TagSpec], file: str | None) -> None:
+    def __init__(self, specs: Mapping[str, TagSpec], file: str | None, limits: Limits) -> None:
         self.specs = specs
         self.doc = Document(file)
+        self.limits = limits
 
     # ------------------------------------------------------------------ errors
     def fail(
@@ -102,14 +116,14 @@ class _Validator:
         for key, text in root.attrs.items():
             if key == "version":
                 if text.strip() != _VERSION:
-                    raise self.fail(f"unsupported version '{text}': expected \"1\"", root, key)
+                    raise self.fail(f'unsupported version {shown(text)}: expected "1"', root, key)
             elif key == "seed":
                 try:
                     self.doc.seed = int(text.strip())
                 except ValueError:
-                    raise self.fail(f"'{text}' is not a whole number", root, key) from None
+                    raise self.fail(f"{shown(text)} is not a whole number", root, key) from None
                 if self.doc.seed < 0:
-                    raise self.fail(f"'{text}' must be >= 0", root, key)
+                    raise self.fail(f"{shown(text)} must be >= 0", root, key)
             else:
                 raise self.fail("unknown attribute: expected version, seed", root, key)
         if "version" not in root.attrs:
@@ -168,8 +182,8 @@ class _Validator:
             first = self.doc.named.get(node.name)
             if first is not None:
                 raise self.fail(
-                    f"duplicate name '{node.name}' (first defined on line {first.line}); names "
-                    "are unique in a file",
+                    f"duplicate name {shown(node.name)} (first defined on line {first.line}); "
+                    "names are unique in a file",
                     el,
                     "name",
                 )
@@ -198,6 +212,31 @@ class _Validator:
         return message
 
     def value(self, attr: Attr, text: str, el: XmlElement, node: Node) -> object:
+        value = self.parse_value(attr, text, el, node)
+        if attr.units == "s":
+            self.seconds(attr, value, el)
+        return value
+
+    def seconds(self, attr: Attr, value: object, el: XmlElement) -> None:
+        """Refuse a time or duration (or a distribution's parameter) past ``max_duration_s``."""
+        if isinstance(value, RandomValue):
+            numbers: tuple[object, ...] = (value.a, value.b)
+        elif isinstance(value, tuple):
+            numbers = value
+        else:
+            numbers = (value,)
+        most = self.limits.max_duration_s
+        if any(isinstance(x, float) and abs(x) > most for x in numbers):
+            raise BehaviourLimitError(
+                f"a time of more than {most:g} s, more than the limit max_duration_s={most}; "
+                + Limits.how_to_raise("max_duration_s"),
+                file=self.doc.file,
+                line=el.line,
+                element=el.tag,
+                attribute=attr.name,
+            )
+
+    def parse_value(self, attr: Attr, text: str, el: XmlElement, node: Node) -> object:
         try:
             if attr.signal:
                 binding = parse_binding(text)
@@ -209,11 +248,11 @@ class _Validator:
                 if attr.random or attr.once:
                     return random
                 raise ValueSyntaxError(
-                    f"'{text}': this attribute cannot be random (only those marked random in "
+                    f"{shown(text)}: this attribute cannot be random (only those marked random in "
                     "docs/behaviour-language.md are re-drawn per cycle)"
                 )
             if not attr.signal and parse_binding(text) is not None:
-                raise ValueSyntaxError(f"'{text}': this attribute cannot follow a signal")
+                raise ValueSyntaxError(f"{shown(text)}: this attribute cannot follow a signal")
             return attr.kind.parse(text)
         except ValueSyntaxError as exc:
             extra = []
@@ -231,7 +270,8 @@ class _Validator:
             if attr.channels == "joints":
                 if name not in _BONES:
                     raise self.fail(
-                        f"'{name}' is not a VRM humanoid bone name (e.g. head, neck, leftUpperArm)",
+                        f"{shown(name)} is not a VRM humanoid bone name "
+                        "(e.g. head, neck, leftUpperArm)",
                         el,
                         attr.name,
                     )
@@ -244,12 +284,12 @@ class _Validator:
         if attr is None or not attr.signal:
             takes = [a.name for a in node.spec.attrs if a.signal]
             raise self.fail(
-                f"<{node.tag}> has no parameter '{el.tag}' that takes a signal"
+                f"<{node.tag}> has no parameter {shown(el.tag)} that takes a signal"
                 + (f" (signal parameters: {', '.join(takes)})" if takes else ""),
                 el,
             )
         if el.tag in node.values or el.tag in node.signals:
-            raise self.fail(f"parameter '{el.tag}' is given twice", el, el.tag)
+            raise self.fail(f"parameter {shown(el.tag)} is given twice", el, el.tag)
         if el.attrs:
             raise self.fail("a parameter element takes no attributes", el, next(iter(el.attrs)))
         if len(el.children) != 1:
@@ -303,13 +343,13 @@ class _Validator:
             target = doc.named.get(target_name)
             if target is None:
                 raise doc.error(
-                    f"<Use> refers to '{target_name}', which is not defined in this file",
+                    f"<Use> refers to {shown(target_name)}, which is not defined in this file",
                     use,
                     "name",
                 )
             if want in ("motion", "signal") and target.spec.produces != want:
                 raise doc.error(
-                    f"'{target_name}' is a {target.spec.produces} (line {target.line}) but a "
+                    f"{shown(target_name)} is a {target.spec.produces} (line {target.line}) but a "
                     f"{want} is expected here",
                     use,
                     "name",
@@ -330,25 +370,40 @@ class _Validator:
         self.cycles()
 
     def cycles(self) -> None:
+        """Refuse ``<Use>``/``$name`` cycles: an iterative depth-first search (no recursion)."""
         doc = self.doc
-        refs: dict[int, list[tuple[str, Node]]] = {}
-        for node in doc.named.values():
-            refs[id(node)] = [(r, at) for r, at in _references(node) if r in doc.named]
-        state: dict[str, int] = {}
-
-        def visit(name: str, path: list[str]) -> None:
-            state[name] = 1
-            for ref, at in refs[id(doc.named[name])]:
-                if state.get(ref) == 1:
-                    chain = " → ".join([*path[path.index(ref) :], ref]) if ref in path else ref
+        refs: dict[str, list[tuple[str, Node]]] = {
+            name: [(r, at) for r, at in _references(node) if r in doc.named]
+            for name, node in doc.named.items()
+        }
+        done: set[str] = set()
+        for start in doc.named:
+            if start in done:
+                continue
+            path: list[str] = [start]
+            on_path: dict[str, int] = {start: 0}
+            todo: list[int] = [0]  # per path entry: the next reference to follow
+            while path:
+                name = path[-1]
+                out = refs[name]
+                if todo[-1] == len(out):
+                    done.add(name)
+                    del on_path[name]
+                    path.pop()
+                    todo.pop()
+                    continue
+                ref, at = out[todo[-1]]
+                todo[-1] += 1
+                if ref in on_path:
+                    loop = [*path[on_path[ref] :], ref]
+                    if len(loop) > 8:
+                        loop = [*loop[:4], "…", *loop[-3:]]
+                    chain = " → ".join(n if n == "…" else shown(n)[1:-1] for n in loop)
                     raise doc.error(f"<Use>/$ references form a cycle: {chain}", at, "name")
-                if state.get(ref) is None:
-                    visit(ref, [*path, ref])
-            state[name] = 2
-
-        for name in doc.named:
-            if state.get(name) is None:
-                visit(name, [name])
+                if ref not in done:
+                    on_path[ref] = len(path)
+                    path.append(ref)
+                    todo.append(0)
 
 
 def _references(node: Node) -> list[tuple[str, Node]]:

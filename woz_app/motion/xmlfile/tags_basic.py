@@ -41,6 +41,7 @@ from woz_app.motion.xmlfile.values import (
     STRING,
     VEC3,
     enum_kind,
+    shown,
 )
 
 __all__ = ["BASIC_SPECS"]
@@ -68,7 +69,7 @@ def _check_key(node: Node) -> None:
     )
     for key in node.values:
         if key not in allowed:
-            raise SpecError(f"'{key}' does not go with {kind}= in a <Key>", key)
+            raise SpecError(f"{shown(key)} does not go with {kind}= in a <Key>", key)
     if kind == "joint" and ("quat" in node.values) == ("euler" in node.values):
         raise SpecError('a joint key needs exactly one of quat="x y z w" or euler="x y z"', "quat")
     if kind == "joint" and "quat" in node.values:
@@ -335,8 +336,9 @@ INPUT = TagSpec(
     "Input",
     "signal",
     "signal",
-    "A live input by name, fed by the application (`behaviour.feed(name, t, value)`) in the "
-    "behaviour's own time; it holds the last value fed and reads `default` before the first.  "
+    "A live input by name, fed from Python (`behaviour.feed(name, t, value)`) in the "
+    "behaviour's own time (the desk feeds no inputs yet); it holds the last value fed and reads "
+    "`default` before the first.  "
     "`$name` anywhere refers to it (and to an input not declared at all, which reads 0).",
     attrs=(
         Attr("name", NAME, "the input's name", required=True),

@@ -23,6 +23,7 @@ from woz_app.motion.xmlfile.values import (
     ValueKind,
     ValueSyntaxError,
     enum_kind,
+    shown,
 )
 
 __all__ = ["CHOICE_SPECS", "USE"]
@@ -39,9 +40,9 @@ def _fraction(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise ValueSyntaxError(f"'{text}' is not a number") from None
+        raise ValueSyntaxError(f"{shown(text)} is not a number") from None
     if not 0.0 < value <= 1.0:
-        raise ValueSyntaxError(f"'{text}' must be in (0, 1]")
+        raise ValueSyntaxError(f"{shown(text)} must be in (0, 1]")
     return value
 
 
@@ -119,12 +120,12 @@ def _check_choice(node: Node) -> None:
                 "every child of <Choice> needs a name (the event that selects it)", "name", child
             )
         if name in names:
-            raise SpecError(f"two children named '{name}'", "name", child)
+            raise SpecError(f"two children named {shown(name)}", "name", child)
         names[name] = child
     default = node.values.get("default")
     if default is not None and default not in names:
         raise SpecError(
-            f"default '{default}' is not one of the children ({', '.join(names)})", "default"
+            f"default {shown(default)} is not one of the children ({', '.join(names)})", "default"
         )
 
 
@@ -209,7 +210,7 @@ def _check_fsm(node: Node) -> None:
             name = str(child.values["name"])
             if name in states:
                 raise SpecError(
-                    f"two states named '{name}' (the other on line {states[name].line})",
+                    f"two states named {shown(name)} (the other on line {states[name].line})",
                     "name",
                     child,
                 )
@@ -222,11 +223,11 @@ def _check_fsm(node: Node) -> None:
                 ref = str(child.values[attr])
                 if ref not in states and not (attr == "from" and ref == "*"):
                     raise SpecError(
-                        f"no state named '{ref}' (states: {', '.join(states)})", attr, child
+                        f"no state named {shown(ref)} (states: {', '.join(states)})", attr, child
                     )
     initial = node.values.get("initial")
     if initial is not None and initial not in states:
-        raise SpecError(f"no state named '{initial}' (states: {', '.join(states)})", "initial")
+        raise SpecError(f"no state named {shown(initial)} (states: {', '.join(states)})", "initial")
 
 
 def _build_fsm(b: Builder, n: Node) -> Motion:
@@ -289,6 +290,7 @@ def _build_graph(b: Builder, n: Node) -> Motion:
     key = id(n)
     transitions = b.cache.get(key)
     if transitions is None:
+        b.check_analysis(n, clips, params["rate"])
         transitions = tuple(find_transitions(clips, **params))
         b.cache[key] = transitions
     return MotionGraph(
@@ -346,6 +348,7 @@ def _build_pca(b: Builder, n: Node) -> Motion:
     model = b.cache.get(key)
     clips = b.children(n)
     if model is None:
+        b.check_analysis(n, clips, float(n.get("rate")))
         model = PCAModel.fit(
             clips,
             components=n.get("components"),

@@ -10,7 +10,7 @@ from woz_app.motion.base import Motion
 from woz_app.motion.lookat import LookAt
 from woz_app.motion.xmlfile.build import Builder
 from woz_app.motion.xmlfile.schema import Attr, Node, SpecError, TagSpec
-from woz_app.motion.xmlfile.values import NAMES, NUMBER, POSITIVE, VEC3, enum_kind
+from woz_app.motion.xmlfile.values import NAMES, NUMBER, POSITIVE, VEC3, enum_kind, shown
 
 __all__ = ["LOOKAT_SPECS"]
 
@@ -27,7 +27,7 @@ def _check(node: Node) -> None:
         raise SpecError("give eye_height or eye_position, not both", "eye_position")
     share = node.values.get("head_share")
     if share is not None and not 0.0 <= float(share) <= 1.0:
-        raise SpecError(f"'{share}' must be between 0 and 1", "head_share")
+        raise SpecError(f"{shown(share)} must be between 0 and 1", "head_share")
 
 
 def _build(b: Builder, node: Node) -> Motion:
@@ -61,7 +61,8 @@ LOOKAT = TagSpec(
     "primitive",
     "Built-in gaze: the eyes (`leftEye`/`rightEye`, or the `lookLeft/Right/Up/Down` "
     'expressions with `mode="expression"`) and the head chain turn towards `target`, a point '
-    "(x y z metres) in scene space, usually `$participant_head` fed from a tracker.  The head "
+    "(x y z metres) in scene space, usually an input such as `$participant_head` (fed with "
+    "`behaviour.feed`; a tracker feeding it is planned).  The head "
     "takes `head_share` of the turn and whatever lies beyond the eye limits; the eyes lead "
     "(`eye_time`) and the head follows (`head_time`).  The target is moved into the "
     "character's frame with `root_position` and `heading` (feed `$character_root` and "

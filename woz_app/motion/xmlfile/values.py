@@ -38,7 +38,25 @@ __all__ = [
     "format_number",
     "parse_binding",
     "parse_random",
+    "shown",
 ]
+
+
+_SHOWN_MAX = 40
+_MAX_INT = 1_000_000_000
+"""Largest whole-number attribute (a loop count, a number of components)."""
+_UNPRINTABLE = re.compile(r"[^\x20-\x7e\u00a0-\ud7ff\ue000-\ufffd]")
+
+
+def shown(value: object) -> str:
+    """Return ``value`` quoted for an error message: one line, at most 40 characters.
+
+    Control and other unprintable characters become ``?``; a longer text is cut with ``…``.
+    """
+    text = _UNPRINTABLE.sub("?", str(value))
+    if len(text) > _SHOWN_MAX:
+        text = text[: _SHOWN_MAX - 1] + "…"
+    return f"'{text}'"
 
 
 class ValueSyntaxError(ValueError):
@@ -109,9 +127,9 @@ def _number(text: str) -> float:
     try:
         value = float(text.strip())
     except ValueError:
-        raise ValueSyntaxError(f"'{text}' is not a number") from None
+        raise ValueSyntaxError(f"{shown(text)} is not a number") from None
     if not math.isfinite(value):
-        raise ValueSyntaxError(f"'{text}' is not a finite number")
+        raise ValueSyntaxError(f"{shown(text)} is not a finite number")
     return value
 
 
@@ -131,12 +149,12 @@ def parse_random(text: str) -> RandomValue | None:
     kind = m.group(1)
     args = [p.strip() for p in m.group(2).split(",")]
     if len(args) != 2 or not all(args):
-        raise ValueSyntaxError(f"'{text}': {kind}() takes two numbers, e.g. {kind}(2, 6)")
+        raise ValueSyntaxError(f"{shown(text)}: {kind}() takes two numbers, e.g. {kind}(2, 6)")
     a, b = (_number(x) for x in args)
     if kind == "uniform" and b < a:
-        raise ValueSyntaxError(f"'{text}': uniform(a, b) needs a <= b")
+        raise ValueSyntaxError(f"{shown(text)}: uniform(a, b) needs a <= b")
     if kind == "normal" and b < 0:
-        raise ValueSyntaxError(f"'{text}': normal(mu, sigma) needs sigma >= 0")
+        raise ValueSyntaxError(f"{shown(text)}: normal(mu, sigma) needs sigma >= 0")
     return RandomValue("uniform" if kind == "uniform" else "normal", a, b)
 
 
@@ -147,7 +165,7 @@ def parse_binding(text: str) -> Binding | None:
         return None
     name = stripped[1:]
     if not _NAME_RE.match(name):
-        raise ValueSyntaxError(f"'{text}': expected $ followed by an input or signal name")
+        raise ValueSyntaxError(f"{shown(text)}: expected $ followed by an input or signal name")
     return Binding(name)
 
 
@@ -155,7 +173,7 @@ def _ranged(low: float | None, strict: bool, what: str) -> Callable[[str], float
     def parse(text: str) -> float:
         value = _number(text)
         if low is not None and (value <= low if strict else value < low):
-            raise ValueSyntaxError(f"'{text}' must be {what}")
+            raise ValueSyntaxError(f"{shown(text)} must be {what}")
         return value
 
     return parse
@@ -165,9 +183,11 @@ def _positive_int(text: str) -> int:
     try:
         value = int(text.strip())
     except ValueError:
-        raise ValueSyntaxError(f"'{text}' is not a whole number") from None
+        raise ValueSyntaxError(f"{shown(text)} is not a whole number") from None
     if value < 1:
-        raise ValueSyntaxError(f"'{text}' must be at least 1")
+        raise ValueSyntaxError(f"{shown(text)} must be at least 1")
+    if value > _MAX_INT:
+        raise ValueSyntaxError(f"{shown(text)} must be at most {_MAX_INT}")
     return value
 
 
@@ -177,12 +197,12 @@ def _bool(text: str) -> bool:
         return True
     if key in ("false", "0"):
         return False
-    raise ValueSyntaxError(f"'{text}' is not a boolean")
+    raise ValueSyntaxError(f"{shown(text)} is not a boolean")
 
 
 def _name(text: str) -> str:
     if not _NAME_RE.match(text):
-        raise ValueSyntaxError(f"'{text}' is not a valid name")
+        raise ValueSyntaxError(f"{shown(text)} is not a valid name")
     return text
 
 
@@ -197,7 +217,7 @@ def _vector(n: int) -> Callable[[str], tuple[float, ...]]:
     def parse(text: str) -> tuple[float, ...]:
         values = _numbers(text)
         if len(values) != n:
-            raise ValueSyntaxError(f"'{text}' has {len(values)} numbers, expected {n}")
+            raise ValueSyntaxError(f"{shown(text)} has {len(values)} numbers, expected {n}")
         return tuple(values)
 
     return parse
@@ -214,7 +234,7 @@ def _interpolation(text: str) -> Interpolation:
     try:
         return Interpolation.parse(text)
     except ClipError:
-        raise ValueSyntaxError(f"unknown interpolation '{text}'") from None
+        raise ValueSyntaxError(f"unknown interpolation {shown(text)}") from None
 
 
 def enum_kind(options: Sequence[str]) -> ValueKind:
@@ -224,7 +244,7 @@ def enum_kind(options: Sequence[str]) -> ValueKind:
     def parse(text: str) -> str:
         key = text.strip().lower()
         if key not in options:
-            raise ValueSyntaxError(f"'{text}' is not one of {', '.join(options)}")
+            raise ValueSyntaxError(f"{shown(text)} is not one of {', '.join(options)}")
         return key
 
     return ValueKind("choice", expected, parse)
