@@ -33,11 +33,14 @@ from woz_app.session import Clock, SessionClock
 if TYPE_CHECKING:
     from PySide6.QtWidgets import QApplication
 
+    from woz_app.audio import AudioEngine
     from woz_app.character.model import Character
+    from woz_app.gui.desk_utterances import DeskUtterances
     from woz_app.gui.desk_window import DeskWindow
     from woz_app.gui.frame_loop import FrameLoop
     from woz_app.motion import ClipData, Motion
     from woz_app.render.scene import Drawable
+    from woz_app.speech import Synthesizer
 
 __all__ = [
     "Desk",
@@ -75,7 +78,14 @@ class DeskOptions:
     seed
         Behaviour seed recorded in ``session.json``.
     utterances
-        Utterance library folder (recorded with its hash in ``session.json``).
+        Utterance library folder (recorded with its hash in ``session.json``); ``None``: the
+        bundled ``utterances/demo`` when present.
+    audio_device
+        Output device (index or name part, see :func:`woz_app.audio.open_engine`); ``None``:
+        the default device, or silence (the null backend) without one.
+    tts
+        The Say field's synthesizer: ``festival``, ``espeak``, ``None`` (the first available)
+        or ``off``.
     gl_samples
         Multisampling of the GL views (0 = off); ``None`` (default): 4 with hardware OpenGL,
         off under software GL (Mesa llvmpipe), which runs about twice as fast without.
@@ -91,6 +101,8 @@ class DeskOptions:
     gl_samples: int | None = None
     utterances: Path | None = None
     framing: str = "conversation"
+    audio_device: str | None = None
+    tts: str | None = None
 
 
 @dataclass(slots=True)
@@ -103,10 +115,13 @@ class Desk:
     loop: FrameLoop
     animation_clock: Clock
     clip_player: ClipPlayer
+    utterances: DeskUtterances | None = None
 
     def close(self) -> None:
-        """Close the window (which stops the loop and any session)."""
+        """Close the window (which stops the loop and any session), then the audio."""
         self.window.close()
+        if self.utterances is not None:
+            self.utterances.close()
 
 
 def git_revision(root: Path = REPO_ROOT) -> str | None:
@@ -271,6 +286,8 @@ def build_desk(
     wall_clock: Callable[[], datetime] = datetime.now,
     session_clock: SessionClock | None = None,
     animation_clock: Clock | None = None,
+    audio_engine: AudioEngine | None = None,
+    synthesizer: Callable[[], Synthesizer] | None = None,
 ) -> Desk:
     """Build the desk (window not shown, loop not started).
 
@@ -285,6 +302,11 @@ def build_desk(
     animation_clock
         The clock the frame loop samples the motion at, started (default: a fresh, started
         :class:`SessionClock`; tests pass a :class:`~woz_app.session.ManualClock`).
+    audio_engine
+        A started audio engine on the animation clock (tests: a hand-stepped null backend);
+        default: :func:`woz_app.audio.open_engine` on ``options.audio_device``.
+    synthesizer
+        Opens the Say field's synthesizer (default: from ``options.tts``).
     """
     app = prepare_qt(gl_samples=options.gl_samples)
     from woz_app.gui.desk_window import DeskWindow
@@ -306,6 +328,9 @@ def build_desk(
     from woz_app.render.framing import STAND_IN, heights_of
 
     heights = heights_of(character) if character is not None else STAND_IN
+    from woz_app.gui.utterance_media import default_library
+
+    library = options.utterances if options.utterances is not None else default_library()
     config = DeskConfig(
         sessions_dir=options.sessions_dir,
         app_version=__version__,
@@ -314,7 +339,7 @@ def build_desk(
         if character_path is not None and character_path.exists()
         else None,
         behaviour=behaviour,
-        utterances=options.utterances,
+        utterances=library,
         seed=options.seed,
     )
     controller = DeskController(config, session_clock or SessionClock(), wall_clock)
@@ -325,13 +350,37 @@ def build_desk(
     if animation_clock is None:
         animation_clock = SessionClock()
         animation_clock.start()
-    layer = ClipLayer(motion, clips=clips.values())
+    from woz_app.gui.desk_utterances import build_desk_utterances, synthesizer_for
+    from woz_app.gui.utterance_panel import build_utterance_panel
+
+    utterances = build_desk_utterances(
+        motion,
+        character,
+        clips,
+        library,
+        controller,
+        animation_clock.now,
+        engine=audio_engine,
+        synthesizer=synthesizer or synthesizer_for(options.tts),
+        speech=options.tts != "off",
+        audio_device=options.audio_device,
+        on_panic=lambda: player.stop(),
+    )
+    layer = ClipLayer(utterances.layer, clips=clips.values())
     player = ClipPlayer(layer, clips, controller.log_gesture)
     loop = FrameLoop(layer, animation_clock.now, controller, options.rate_hz)
+    loop.tick_hooks.append(utterances.controller.tick)
+    panel = build_utterance_panel(utterances, animation_clock.now, DeskWindow.DESK_KEYS)
     window = DeskWindow(
-        controller, loop, factory, clip_player=player, figure=heights, framing=options.framing
+        controller,
+        loop,
+        factory,
+        clip_player=player,
+        utterance_panel=panel,
+        figure=heights,
+        framing=options.framing,
     )
-    return Desk(app, window, controller, loop, animation_clock, player)
+    return Desk(app, window, controller, loop, animation_clock, player, utterances)
 
 
 def run_desk(options: DeskOptions) -> int:
@@ -367,6 +416,8 @@ def run_desk(options: DeskOptions) -> int:
     wake.start(250)
     try:
         desk.window.show()
+        if desk.utterances is not None:
+            desk.utterances.warm_voice()
         if options.participant_screen is not None:
             desk.window.open_participant_window(options.participant_screen)
         desk.loop.start()
@@ -377,3 +428,5 @@ def run_desk(options: DeskOptions) -> int:
             signal.signal(signum, handler)
         sys.excepthook = previous_hook
         desk.controller.shutdown()
+        if desk.utterances is not None:
+            desk.utterances.close()

@@ -88,3 +88,46 @@ def test_skin_weights_blend_over_the_joints(pieces):
         w += np.where(sweater.joints[:, k] == BONE_INDEX["leftLowerArm"], sweater.weights[:, k], 0)
     mixed = (w[near] > 0.15) & (w[near] < 0.85)
     assert mixed.mean() > 0.3
+
+
+def _sphere_mesh():
+    from woz_app.character.builder.mesher import mesh_sdf
+    from woz_app.character.builder.sdf import sphere
+
+    axis = np.linspace(-0.012, 0.012, 13)
+    return mesh_sdf(sphere((0.0, 0.0, 0.0), 0.009), axis, axis, axis), sphere((0, 0, 0), 0.009)
+
+
+@pytest.mark.parametrize("share", [0.0, 0.1, 0.5, 1.0])
+def test_refining_faces_keeps_a_closed_surface_closed_and_outward(share):
+    from woz_app.character.builder.meshops import refine_faces
+
+    m, field = _sphere_mesh()
+    marked = m.positions[m.faces].mean(axis=1)[:, 0] < -0.009 + 0.018 * share
+    r = refine_faces(m, field, marked)
+    assert r.faces.shape[0] >= m.faces.shape[0] + 3 * int(marked.sum())
+    f = r.faces
+    e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    _, count = np.unique(e, axis=0, return_counts=True)
+    assert (count == 2).all()  # no T-junctions, no holes
+    p = r.positions
+    np.testing.assert_allclose(p[: m.positions.shape[0]], m.positions)
+    np.testing.assert_allclose(np.linalg.norm(p[m.positions.shape[0] :], axis=1), 0.009, atol=1e-6)
+    fn = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
+    assert (np.einsum("ij,ij->i", fn, p[f].mean(axis=1)) > 0).all()
+
+
+def test_the_border_loop_follows_the_winding_and_refuses_closed_meshes():
+    from woz_app.character.builder.meshops import boundary_loop
+
+    m, _ = _sphere_mesh()
+    with pytest.raises(ValueError, match="no open border"):
+        boundary_loop(m.faces)
+    top = m.positions[m.faces].mean(axis=1)[:, 1] > 0.004
+    faces = m.faces[~top]
+    loop = boundary_loop(faces)
+    used = set(map(tuple, np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])))
+    assert all((int(a), int(b)) in used for a, b in zip(loop, np.roll(loop, -1), strict=True))
+    assert len(set(loop.tolist())) == loop.size
+    with pytest.raises(ValueError, match="open borders"):
+        boundary_loop(m.faces[np.abs(m.positions[m.faces].mean(axis=1)[:, 1]) < 0.004])

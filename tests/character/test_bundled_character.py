@@ -478,12 +478,12 @@ def test_PP_presses_the_lips_together(mouth, deformer):
 @pytest.mark.parametrize(
     "viseme,upper,lower",
     [
-        ("aa", 80, 50),
-        ("oh", 50, 30),
-        ("E", 60, 20),
+        ("aa", 80, 40),
+        ("oh", 50, 12),
+        ("E", 60, 0),
         ("ih", 50, 0),
         ("SS", 50, 0),
-        ("DD", 50, 10),
+        ("DD", 50, 0),
         ("TH", 50, 0),
         ("FF", 10, 0),  # the upper incisors rest on the lower lip
     ],

@@ -326,7 +326,7 @@ class UtteranceMotion(Motion):
         return _ease_in(u, self.crossfade_s) * (1.0 - smoothstep((u - d) / self.mouth_release_s))
 
     def expression_weight(self, u: float) -> float:
-        """The expression's weight at ``u`` (0 without an expression)."""
+        """Return the expression's weight at ``u`` (0 without an expression)."""
         e = self.expression
         if e is None or u <= 0.0:
             return 0.0

@@ -140,7 +140,7 @@ class VisemeMap:
     def for_character(
         cls, table: Mapping[str, Mapping[str, float]] | None, morph_names: Collection[str]
     ) -> VisemeMap:
-        """The character's own ``[visemes]`` table when it has one, else :meth:`for_morphs`."""
+        """Use the character's own ``[visemes]`` table when it has one, else :meth:`for_morphs`."""
         if table:
             return cls.from_table(table, morph_names)
         return cls.for_morphs(morph_names)

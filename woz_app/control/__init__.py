@@ -14,6 +14,15 @@
 
 from __future__ import annotations
 
+from woz_app.control.audio_port import (
+    AudioEnded,
+    AudioEvent,
+    AudioPort,
+    AudioProblem,
+    AudioStarted,
+    EndKind,
+    SoundLike,
+)
 from woz_app.control.character_motion import (
     behaviour_loaders,
     behaviour_path,
@@ -38,8 +47,22 @@ from woz_app.control.desk_controller import (
 from woz_app.control.errors import DeskError, DeskInputError, DeskStateError
 from woz_app.control.frame_stats import FrameStats, FrameSummary
 from woz_app.control.idle import idle_motion
+from woz_app.control.speech_port import SpeechPort, SpeechReply
+from woz_app.control.utterance_controller import (
+    HeardClock,
+    NowPlaying,
+    PlayMode,
+    QueuedItem,
+    UtteranceController,
+)
+from woz_app.control.utterance_cue import UtteranceCue, cue_motion, library_cue, speech_cue
 
 __all__ = [
+    "AudioEnded",
+    "AudioEvent",
+    "AudioPort",
+    "AudioProblem",
+    "AudioStarted",
     "CharacterStateSampler",
     "ClipInfo",
     "ClipLayer",
@@ -51,15 +74,28 @@ __all__ = [
     "DeskMessage",
     "DeskState",
     "DeskStateError",
+    "EndKind",
     "FrameStats",
     "FrameSummary",
+    "HeardClock",
     "Level",
+    "NowPlaying",
+    "PlayMode",
+    "QueuedItem",
     "SessionForm",
+    "SoundLike",
+    "SpeechPort",
+    "SpeechReply",
+    "UtteranceController",
+    "UtteranceCue",
     "behaviour_loaders",
     "behaviour_path",
     "character_state",
+    "cue_motion",
     "gaze_direction",
     "heading_deg",
     "idle_motion",
+    "library_cue",
     "load_character_motion",
+    "speech_cue",
 ]

@@ -37,7 +37,9 @@ clock; ``log`` receives ``(type, fields, t)`` with ``t = None`` for "now")::
     gesture              when each gesture starts (onset + its time): clip, utterance
     expression           at the onset: name, weight, attack, release, utterance
 
-Pure: time comes in as parameters (``t``, the animation clock), never from a clock.
+Pure: time comes in as parameters (``t``, the animation clock), never from a clock.  A
+command's ``t`` is the press time for the log; what it does to the motion takes effect at the
+layer's next sample (the next frame).
 """
 
 from __future__ import annotations
@@ -115,6 +117,7 @@ class HeardClock:
         self._last: float | None = None
 
     def __call__(self, t: float) -> float | None:
+        """Return the audio time at ``t`` (see the class notes)."""
         if self._end_t is not None:
             return self.duration_s + max(0.0, t - self._end_t)
         u = self._port.clip_time(self.handle, t)
@@ -259,7 +262,7 @@ class UtteranceController:
         return tuple(self._cues.values())
 
     def cue(self, cue_id: str) -> UtteranceCue | None:
-        """The cue with ``cue_id``, or ``None``."""
+        """Return the cue with ``cue_id``, or ``None``."""
         return self._cues.get(cue_id)
 
     def unavailable(self, cue_id: str) -> str:
@@ -365,7 +368,7 @@ class UtteranceController:
         """Fade the playing utterance out and empty the queue (nothing when idle)."""
         self._clear_queue("stop", t)
         self._interrupt_current(t, by="stop")
-        self.layer.interrupt(t)
+        self.layer.interrupt()
         self._changed()
 
     def panic(self, t: float | None = None) -> None:
@@ -373,15 +376,17 @@ class UtteranceController:
         self._port.panic()
         self._clear_queue("panic", t)
         self._interrupt_current(t, by="panic", audio=False)
-        self.layer.interrupt(t, fade_s=PANIC_FADE_S)
+        self.layer.interrupt(fade_s=PANIC_FADE_S)
         if self._on_panic is not None:
             self._on_panic()
         self._changed()
 
     # ------------------------------------------------------------------ the frame tick
     def tick(self, t: float) -> None:
-        """Once per frame, before the motion is sampled at ``t``: take the audio's and the
-        synthesizer's news, log what happened, start what is due."""
+        """Take the audio's and the synthesizer's news, log it, start what is due.
+
+        Call it once per frame, before the motion is sampled at ``t``.
+        """
         self._t = t
         changed = False
         for event in self._port.poll():
@@ -448,13 +453,13 @@ class UtteranceController:
             handle = self._port.play(sound)
         except WozError as exc:
             self._warn(f"'{entry.cue.id}' could not play: {exc}")
-            self.layer.interrupt(t)
+            self.layer.interrupt()
             return
         clock = HeardClock(self._port, handle, sound.duration_s)
         playing = _Playing(entry, handle, clock, gestures=list(motion.gesture_starts))
         self._current = playing
         self._sounding[handle] = playing
-        self.layer.begin(motion, clock, t)
+        self.layer.begin(motion, clock)  # from the next frame on
 
     def _interrupt_current(self, t: float | None, *, by: str, audio: bool = True) -> None:
         playing = self._current
@@ -567,4 +572,3 @@ class UtteranceController:
         for clip, start in due:
             self._log("gesture", {"clip": clip, "utterance": playing.entry.cue.id}, onset + start)
             playing.gestures.remove((clip, start))
-

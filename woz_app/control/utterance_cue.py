@@ -105,7 +105,7 @@ def library_cue(
 
 
 def speech_cue(cue_id: str, text: str, sound: SoundLike, track: LipsyncTrack) -> UtteranceCue:
-    """A synthesized sentence (no gestures, no expression)."""
+    """Return the cue of a synthesized sentence (no gestures, no expression)."""
     return UtteranceCue(cue_id, text, "Say", None, sound, track, free_text=True)
 
 

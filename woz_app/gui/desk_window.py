@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import ClassVar
 
 from PySide6.QtCore import Qt, QTimer
 from PySide6.QtGui import QAction, QActionGroup, QCloseEvent, QGuiApplication, QShowEvent
@@ -42,6 +43,9 @@ class DeskWindow(QMainWindow):
         Makes a drawable per view (the desk view and the participant view).
     clip_player
         The character's clips (the Clips panel); ``None``: no clip panel.
+    utterance_panel
+        The utterance panel to dock (built with :attr:`DESK_KEYS` as its reserved keys);
+        ``None``: none.
     figure
         The character's heights, for the camera framings (default: the stand-in's).
     framing
@@ -51,6 +55,14 @@ class DeskWindow(QMainWindow):
 
     STATUS_INTERVAL_MS = 500
 
+    DESK_KEYS: ClassVar[dict[str, str]] = {
+        "Ctrl+Q": "Quit",
+        "Ctrl+M": "the marker field",
+        "Alt+1": "conversational framing",
+        "Alt+2": "full-body framing",
+    }
+    """The window's own keys (utterance hotkeys must not take them)."""
+
     def __init__(
         self,
         controller: DeskController,
@@ -59,6 +71,7 @@ class DeskWindow(QMainWindow):
         parent: QWidget | None = None,
         *,
         clip_player: ClipPlayer | None = None,
+        utterance_panel: QWidget | None = None,
         figure: FigureHeights = STAND_IN,
         framing: Framing | str = Framing.CONVERSATION,
     ) -> None:
@@ -84,6 +97,12 @@ class DeskWindow(QMainWindow):
             self.clip_panel = ClipPanel(clip_player)
             self.clip_panel.error_shown.connect(self._on_panel_error)
             self._dock("Clips", self.clip_panel, Qt.DockWidgetArea.RightDockWidgetArea)
+        self.utterance_panel = utterance_panel
+        if utterance_panel is not None:
+            self._dock("Utterances", utterance_panel, Qt.DockWidgetArea.LeftDockWidgetArea)
+            shown = getattr(utterance_panel, "error_shown", None)
+            if shown is not None:
+                shown.connect(self._on_panel_error)
         messages_dock = self._dock(
             "Messages", self.messages, Qt.DockWidgetArea.BottomDockWidgetArea
         )
@@ -132,8 +151,8 @@ class DeskWindow(QMainWindow):
         group.setExclusive(True)
         self.framing_actions: dict[Framing, QAction] = {}
         for mode, label, key in (
-            (Framing.CONVERSATION, "&Conversational framing (head and torso)", "Ctrl+1"),
-            (Framing.FULL, "&Full body", "Ctrl+2"),
+            (Framing.CONVERSATION, "&Conversational framing (head and torso)", "Alt+1"),
+            (Framing.FULL, "&Full body", "Alt+2"),
         ):
             action = QAction(label, self, checkable=True)
             action.setShortcut(key)

@@ -1,10 +1,11 @@
 """The frame loop: a ``QTimer`` tick on the main thread (DESIGN §9).
 
-Each tick reads the clock once, samples the motion, hands the pose to every view and to the
-controller (which logs ``character_state`` at 10 Hz during a session) and lets the controller
-check the session log.  An exception inside a tick is caught at the tick boundary,
-reported (once per distinct message, so a persistent fault does not flood the log) and the
-loop goes on with the next tick.
+Each tick reads the clock once, runs the tick hooks with that time (the utterance controller
+takes the audio engine's news there, before the motion is sampled), samples the motion, hands
+the pose to every view and to the controller (which logs ``character_state`` at 10 Hz during
+a session) and lets the controller check the session log.  An exception inside a tick is
+caught at the tick boundary, reported (once per distinct message, so a persistent fault does
+not flood the log) and the loop goes on with the next tick.
 """
 
 from __future__ import annotations
@@ -65,6 +66,9 @@ class FrameLoop(QObject):
         self._last_error: str | None = None
         self.ticks = 0
         self.sample_ms = 0.0
+        self.hooks_ms = 0.0
+        self.tick_hooks: list[Callable[[float], object]] = []
+        """Called with the tick's time before the motion is sampled."""
 
     def start(self) -> None:
         """Start ticking."""
@@ -93,6 +97,10 @@ class FrameLoop(QObject):
         """One frame: clock → motion → views; faults are reported, never raised."""
         try:
             t = self._now()
+            start = time.perf_counter()
+            for hook in self.tick_hooks:
+                hook(t)
+            self.hooks_ms = (time.perf_counter() - start) * 1e3
             start = time.perf_counter()
             pose = self.motion.sample(t)
             self.sample_ms = (time.perf_counter() - start) * 1e3

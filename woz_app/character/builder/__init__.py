@@ -3,7 +3,9 @@
 ``python -m woz_app.character.builder [OUT_DIR]`` writes ``ada.glb`` (VRM 1.0), its
 ``character.toml``, ``behaviour.xml`` and ``clips/*.clip.json``.  The body is modelled as
 signed distance fields (smooth unions of ellipsoids and round cones), meshed by surface nets
-with gradient normals; eyes, lids, brows and teeth are parametric.  The build is deterministic.
+with gradient normals (finer round the lips); eyes, lids, brows, teeth, gums and the tongue are
+parametric, and the mouth cavity is grown from the lips' slit so that skin and cavity are one
+closed surface.  The build is deterministic.
 """
 
 from __future__ import annotations

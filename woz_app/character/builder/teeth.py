@@ -96,21 +96,21 @@ class Arch:
 _UPPER = (
     Tooth(0.0080, 0.0095, 0.0064),  # central incisor
     Tooth(0.0062, 0.0084, 0.0058, edge=0.0006),  # lateral incisor
-    Tooth(0.0068, 0.0094, 0.0072, cusp=0.0011),  # canine
-    Tooth(0.0062, 0.0078, 0.0080, cusp=0.0006, edge=0.0004),  # first premolar
-    Tooth(0.0060, 0.0072, 0.0082, cusp=0.0005, edge=0.0006),  # second premolar
+    Tooth(0.0068, 0.0094, 0.0072, cusp=0.0009, edge=0.0001),  # canine
+    Tooth(0.0062, 0.0078, 0.0080, cusp=0.0005, edge=0.0008),  # first premolar
+    Tooth(0.0060, 0.0072, 0.0082, cusp=0.0004, edge=0.0012),  # second premolar
 )
 _LOWER = (
     Tooth(0.0052, 0.0085, 0.0056),
     Tooth(0.0056, 0.0085, 0.0058, edge=0.0002),
-    Tooth(0.0064, 0.0090, 0.0068, cusp=0.0009),
-    Tooth(0.0064, 0.0075, 0.0076, cusp=0.0005, edge=0.0004),
-    Tooth(0.0068, 0.0070, 0.0080, cusp=0.0004, edge=0.0006),
+    Tooth(0.0064, 0.0090, 0.0068, cusp=0.0005, edge=0.0002),
+    Tooth(0.0064, 0.0075, 0.0076, cusp=0.0004, edge=0.0012),
+    Tooth(0.0068, 0.0070, 0.0080, cusp=0.0003, edge=0.0018),
 )
 
 ARCHES: Final[dict[str, Arch]] = {
     "upper": Arch(0.0222, 0.026, 0.0624, MOUTH_Y - 0.0015, 1.0, _UPPER),
-    "lower": Arch(0.0205, 0.025, 0.0585, MOUTH_Y - 0.0006, -1.0, _LOWER),
+    "lower": Arch(0.0205, 0.025, 0.0585, MOUTH_Y - 0.0012, -1.0, _LOWER),
 }
 """The two arches (see :class:`Arch`)."""
 
