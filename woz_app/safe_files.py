@@ -34,6 +34,7 @@ import codecs
 import json
 import os
 import stat
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +47,7 @@ __all__ = [
     "confine",
     "decode_text",
     "parse_json",
+    "parse_toml",
     "read_bytes",
     "read_text",
 ]
@@ -218,6 +220,29 @@ def parse_json(
         raise _too_deep(path, what, "max_json_depth", lim) from None
     check_depth(value, lim.max_json_depth, path, what=what, limit="max_json_depth")
     return value
+
+
+def parse_toml(
+    text: str, path: Path | str, *, what: str = "TOML file", limits: Limits | None = None
+) -> dict[str, Any]:
+    """Parse TOML with nesting at most ``max_toml_depth`` and no RecursionError.
+
+    Raises
+    ------
+    InputLimitError
+        More objects and arrays than ``max_json_containers``, or nested deeper than the limit.
+    tomllib.TOMLDecodeError
+        Not valid TOML (a ``ValueError`` whose message gives line and column); callers wrap
+        it into their own error with the file name.
+    """
+    lim = _limits(limits)
+    check_containers(text, path, what=what, limits=lim)
+    try:
+        data = tomllib.loads(text)
+    except RecursionError:
+        raise _too_deep(path, what, "max_toml_depth", lim) from None
+    check_depth(data, lim.max_toml_depth, path, what=what, limit="max_toml_depth")
+    return data
 
 
 def check_containers(

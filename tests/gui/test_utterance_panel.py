@@ -247,9 +247,12 @@ def test_plain_letter_hotkeys_are_not_taken_from_a_text_field(rig_desk, tmp_path
     write_track(folder / "visemes" / "a.json", duration=0.3)
     write_library(folder, '[[utterance]]\nid = "a"\ntext = "Ah"\nhotkey = "A"\n')
     rig = rig_desk(utterances=folder)
-    rig.desk.window.session_panel.marker_text.setFocus()
-    rig.key(Qt.Key.Key_A)
-    assert rig.desk.window.session_panel.marker_text.text() == "a"
+    for field in (rig.panel.filter, rig.panel.say_field.text):
+        field.setFocus()
+        rig.key(Qt.Key.Key_A)
+        assert field.text() == "a"
+        field.clear()
+    rig.advance(0.03)
     assert rig.controller.now_playing is None
     rig.desk.window.view.setFocus()
     rig.key(Qt.Key.Key_A, widget=rig.desk.window.view)

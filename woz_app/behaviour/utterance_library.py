@@ -52,7 +52,7 @@ from typing import Any, Protocol
 
 from woz_app.errors import InputLimitError, OutsideFolderError, WozError
 from woz_app.limits import Limits, current_limits
-from woz_app.safe_files import check_depth, confine, read_text
+from woz_app.safe_files import confine, parse_toml, read_text
 
 __all__ = [
     "AUDIO_SUFFIXES",
@@ -559,18 +559,9 @@ def _match_words(words: Sequence[str], track: Sequence[str]) -> dict[int, int]:
 
 def _parse_toml(text: str, path: Path, limits: Limits) -> dict[str, Any]:
     try:
-        data = tomllib.loads(text)
+        return parse_toml(text, path, what="utterance library", limits=limits)
     except tomllib.TOMLDecodeError as exc:
         raise LibraryError(f"{path}: invalid TOML: {exc}") from None
-    except RecursionError:
-        data = None
-    if data is None:
-        raise InputLimitError(
-            f"{path}: the utterance library nests deeper than the limit max_toml_depth="
-            f"{limits.max_toml_depth}; " + Limits.how_to_raise("max_toml_depth")
-        )
-    check_depth(data, limits.max_toml_depth, path, what="utterance library", limit="max_toml_depth")
-    return data
 
 
 def _header_lines(text: str) -> list[int]:

@@ -53,7 +53,7 @@ from woz_app.character.skeleton import Skeleton
 from woz_app.errors import InputFileError, InputLimitError, OutsideFolderError
 from woz_app.limits import Limits, current_limits
 from woz_app.motion.names import HUMANOID_BONES, VISEMES
-from woz_app.safe_files import check_containers, check_depth, confine, read_text
+from woz_app.safe_files import confine, parse_toml, read_text
 
 __all__ = ["CHARACTER_FILE", "load_character", "read_character_file"]
 
@@ -66,20 +66,11 @@ _MAX_VISEME_WEIGHT = 10.0
 
 
 def _parse_toml(text: str, path: Path, limits: Limits) -> dict[str, Any]:
-    """Parse TOML, turning deep nesting into :class:`InputLimitError` (never RecursionError)."""
+    """Parse the character file (:func:`~woz_app.safe_files.parse_toml`)."""
     try:
-        data = tomllib.loads(text)
+        return parse_toml(text, path, what="character file", limits=limits)
     except tomllib.TOMLDecodeError as exc:
         raise CharacterError(f"{path}: invalid TOML: {exc}") from None
-    except RecursionError:
-        data = None
-    if data is None:
-        raise InputLimitError(
-            f"{path}: the character file nests deeper than the limit max_toml_depth="
-            f"{limits.max_toml_depth}; " + Limits.how_to_raise("max_toml_depth")
-        )
-    check_depth(data, limits.max_toml_depth, path, what="character file", limit="max_toml_depth")
-    return data
 
 
 def read_character_file(path: Path, *, limits: Limits | None = None) -> dict[str, Any]:
@@ -103,7 +94,6 @@ def read_character_file(path: Path, *, limits: Limits | None = None) -> dict[str
         raise
     except InputFileError as exc:
         raise CharacterFileError(str(exc)) from exc
-    check_containers(text, path, what="character file", limits=lim)
     data = _parse_toml(text, path, lim)
     base = path.parent
 
