@@ -127,6 +127,20 @@ class Limits:
         scale = 1024 if name.endswith("_kb") else _MB
         return int(value * scale)
 
+    def exceeded_message(self, what: str, name: str) -> str:
+        """Return ``"<what>, more than the limit <name>=<value>; raise it with …"``.
+
+        ``what`` says what the input has (``"big.bvh:12: 'Frames: 300000000'"``); every
+        limit error of the program is worded through this one sentence.
+        """
+        return f"{what}, more than the limit {name}={getattr(self, name)}; " + self.how_to_raise(
+            name
+        )
+
+    def exceeded(self, what: str, name: str) -> InputLimitError:
+        """Return the :class:`InputLimitError` of :meth:`exceeded_message`."""
+        return InputLimitError(self.exceeded_message(what, name))
+
     @staticmethod
     def how_to_raise(name: str) -> str:
         """Return the sentence an error gives on how to raise the limit ``name``."""

@@ -28,8 +28,8 @@ RATE = 48_000
 BLOCK = 480  # 10 ms
 LATENCY_S = 0.005
 STEP = BLOCK / RATE
-FRAME_S = 0.05
-"""Frames are drawn every 50 ms of the manual clock (software GL draws slowly)."""
+FRAME_S = 0.1
+"""A frame is drawn every 100 ms of the manual clock (software GL draws slowly)."""
 
 
 class FakeVoice:
@@ -135,7 +135,7 @@ def rig_desk(qtbot, tmp_path):
         )
         rig = Rig(desk, clock, session_clock, backend, voice, qtbot)
         rigs.append(rig)
-        desk.window.resize(1200, 800)
+        desk.window.resize(1000, 700)
         desk.window.show()
         qtbot.waitExposed(desk.window)
         desk.window.activateWindow()
@@ -381,7 +381,7 @@ def test_free_text_is_spoken_with_the_synthesizers_own_lips(rig_desk, qtbot):
     rig.key(Qt.Key.Key_Return, widget=say.text)
     assert say.text.text() == ""
     qtbot.waitUntil(lambda: rig.voice.texts == ["How are you feeling"], timeout=10_000)
-    qtbot.waitUntil(lambda: rig.controller.queue and rig.controller.queue[0].ready, timeout=10_000)
+    qtbot.waitUntil(lambda: rig.controller.now_playing is not None, timeout=10_000)
     rig.advance(0.3)
     playing = rig.controller.now_playing
     assert playing is not None and playing.free_text and playing.id == "say-1"
@@ -436,7 +436,7 @@ def test_a_whole_conversation_with_the_keyboard_alone(rig_desk, qtbot):
     for ch in "Nice":
         rig.key(getattr(Qt.Key, f"Key_{ch.upper()}"))
     rig.key(Qt.Key.Key_Return)
-    qtbot.waitUntil(lambda: rig.controller.queue and rig.controller.queue[0].ready, timeout=10_000)
+    qtbot.waitUntil(lambda: rig.controller.now_playing is not None, timeout=10_000)
     rig.advance(0.5)
     window.view.setFocus()
     rig.key(Qt.Key.Key_F3, Qt.KeyboardModifier.ShiftModifier)  # close_goodbye

@@ -65,10 +65,7 @@ def shown(name: str) -> str:
 
 def limit_error(where: str, what: str, name: str, limits: Limits) -> InputLimitError:
     """Return the error for ``what`` exceeding the limit ``name`` at ``where`` (``file:line``)."""
-    return InputLimitError(
-        f"{where}: {what}, more than the limit {name}={getattr(limits, name)}; "
-        + Limits.how_to_raise(name)
-    )
+    return limits.exceeded(f"{where}: {what}", name)
 
 
 @dataclass
@@ -347,7 +344,7 @@ def parse_motion_header(lines: list[str], motion: int, source: str, limits: Limi
     if len(text) > 18 or int(text) > limits.bvh_max_frames:
         declared = f"'Frames: {text}'" if len(text) <= 18 else f"a {len(text)}-digit frame count"
         raise limit_error(
-            f"{source}:{frames_line}", f"{declared} is more frames", "bvh_max_frames", limits
+            f"{source}:{frames_line}", f"{declared} declares more frames", "bvh_max_frames", limits
         )
     count = int(text)
     if len(rest) < 2:

@@ -214,10 +214,7 @@ class GltfDocument:
 
     def limit_error(self, message: str, name: str) -> InputLimitError:
         """Return an :class:`InputLimitError` naming the file, ``message`` and limit ``name``."""
-        return InputLimitError(
-            f"{self.path}: {message}, more than the limit {name}={getattr(self.limits, name)}; "
-            + Limits.how_to_raise(name)
-        )
+        return self.limits.exceeded(f"{self.path}: {message}", name)
 
     def integer(
         self, value: Any, where: str, *, minimum: int = 0, maximum: int | None = None

@@ -90,6 +90,7 @@ class DeskWindow(QMainWindow):
         loop.add_view(self.view)
 
         self.session_panel = SessionPanel(controller)
+        self.session_panel.notes.setTabChangesFocus(True)  # keyboard alone: Tab leaves Notes
         self.messages = MessagesPanel()
         self._dock("Session", self.session_panel, Qt.DockWidgetArea.RightDockWidgetArea)
         self.clip_panel: ClipPanel | None = None

@@ -398,9 +398,7 @@ def _interpolation(value: Any, what: str) -> Interpolation:
 
 
 def _limit(what: str, name: str, lim: Limits) -> InputLimitError:
-    return InputLimitError(
-        f"{what} is more than the limit {name}={getattr(lim, name)}; " + Limits.how_to_raise(name)
-    )
+    return lim.exceeded(what, name)
 
 
 class _Reader:

@@ -94,8 +94,7 @@ class _Builder(xml.sax.handler.ContentHandler):
 
     def limit(self, tag: str, what: str, name: str) -> BehaviourLimitError:
         return BehaviourLimitError(
-            f"{what}, more than the limit {name}={getattr(self.limits, name)}; "
-            + Limits.how_to_raise(name),
+            self.limits.exceeded_message(what, name),
             file=self.file,
             line=self.line(),
             element=tag,
