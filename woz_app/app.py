@@ -101,7 +101,7 @@ class DeskOptions:
     gl_samples: int | None = None
     utterances: Path | None = None
     framing: str = "conversation"
-    audio_device: str | None = None
+    audio_device: int | str | None = None
     tts: str | None = None
 
 

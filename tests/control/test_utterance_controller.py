@@ -9,6 +9,7 @@ import pytest
 from tests.control.utterance_fakes import FakePort, FakeSound, FakeSpeech, make_track
 from woz_app.behaviour import PANIC_FADE_S, Expression, Gesture, UtteranceLayer, VisemeMap, WordMark
 from woz_app.control import (
+    PROBLEM_REPEAT_S,
     DeskInputError,
     DeskStateError,
     HeardClock,
@@ -317,6 +318,19 @@ def test_a_sound_that_cannot_start_is_reported_not_raised(rig):
     rig.port.problem("underflow: 3 buffers")
     rig.run(FRAME)
     assert "Audio: underflow: 3 buffers" in rig.warnings
+    rig.port.problem("underflow: 4 buffers")  # the same kind, a second later: not again
+    rig.run(1.0)
+    rig.port.problem("the device was lost")
+    rig.run(FRAME)
+    rig.run(PROBLEM_REPEAT_S)
+    rig.port.problem("underflow: 9 buffers")
+    rig.run(FRAME)
+    audio = [w for w in rig.warnings if w.startswith("Audio:")]
+    assert audio == [
+        "Audio: underflow: 3 buffers",
+        "Audio: the device was lost",
+        "Audio: underflow: 9 buffers",
+    ]
 
 
 def test_the_heard_clock_goes_on_after_the_sound_ends():
@@ -330,3 +344,17 @@ def test_the_heard_clock_goes_on_after_the_sound_ends():
     assert clock(0.9) == pytest.approx(0.8)  # ... the utterance's time goes on
     late = HeardClock(port, 99, 1.0)
     assert late(0.3) is None
+
+
+def test_many_missing_gestures_are_told_once_and_kept_per_button(rig):
+    many = [
+        UtteranceCue(f"u{k}", "x", sound=FakeSound(0.3), gestures=(Gesture("nope", 0.0),))
+        for k in range(6)
+    ]
+    rig.warnings.clear()
+    rig.ctl.set_cues(many)
+    assert len(rig.warnings) == 1 and rig.warnings[0].startswith("6 utterances play without")
+    assert rig.ctl.notes("u3") == (
+        "utterance 'u3': the character has no clip 'nope'; the gesture is left out",
+    )
+    assert rig.ctl.notes("missing") == ()

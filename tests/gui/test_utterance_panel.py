@@ -185,10 +185,8 @@ def test_the_panel_groups_the_demo_library_by_category_with_its_hotkeys(rig_desk
     hello = panel.buttons["greet_hello"]
     assert hello.text().startswith("F1  Hello!") and hello.isEnabled()
     assert "Hotkey: F1" in hello.toolTip()
-    assert set(panel.shortcuts) == {u.id for u in library.utterances} - {"talk_tell_more"}
-    # Ctrl+M is the desk's marker key: not bound, and the tooltip says so
-    assert "the desk's key for the marker field" in panel.unbound["talk_tell_more"]
-    assert "not bound" in panel.buttons["talk_tell_more"].toolTip()
+    assert set(panel.shortcuts) == {u.id for u in library.utterances}  # every key is free
+    assert panel.unbound == {}
     config = rig.desk.controller.config
     assert config.utterances is not None and config.utterances.name == "demo"
 
@@ -445,3 +443,29 @@ def test_a_whole_conversation_with_the_keyboard_alone(rig_desk, qtbot):
     rig.advance(0.3)
     ids = [e.fields["id"] for e in rig.events("utterance_trigger")]
     assert ids == ["greet_hello", "day_how", "bc_i_see", "say-1", "close_goodbye"]
+
+
+def test_a_character_without_the_librarys_gestures_still_speaks(rig_desk, testdata):
+    rig = rig_desk(character=testdata / "vrm" / "vrm1" / "basic_armature_vrm1.vrm")
+    hello = rig.panel.buttons["greet_hello"]
+    assert hello.isEnabled()
+    assert "Note: utterance 'greet_hello': the character has no clip 'wave'" in hello.toolTip()
+    told = [m.text for m in rig.desk.controller.messages if "play without" in m.text]
+    assert len(told) == 1
+    rig.key(Qt.Key.Key_F1)
+    rig.advance(0.3)
+    assert rig.controller.now_playing is not None
+
+
+def test_a_hotkey_that_is_a_desk_key_is_not_bound_and_its_tooltip_says_why(rig_desk, tmp_path):
+    folder = tmp_path / "lib"
+    write_library(
+        folder,
+        '[[utterance]]\nid = "a"\ntext = "Ah"\nhotkey = "Ctrl+M"\n'
+        '[[utterance]]\nid = "b"\ntext = "Be"\nhotkey = "F2"\n',
+    )
+    panel = rig_desk(utterances=folder).panel
+    assert set(panel.shortcuts) == {"b"}
+    # Ctrl+M is the desk's marker key: not bound, and the tooltip says so
+    assert "the desk's key for the marker field" in panel.unbound["a"]
+    assert "not bound" in panel.buttons["a"].toolTip()

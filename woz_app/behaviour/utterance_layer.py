@@ -81,7 +81,7 @@ class UtteranceLayer(Motion):
     fade_s
         Default cross-fade of an interrupt or switch (s, > 0).
     name
-        Motion name.
+        Motion name (default: the base's, as the layer is transparent when idle).
     """
 
     stateful = True
@@ -102,7 +102,7 @@ class UtteranceLayer(Motion):
         self.base = base
         self.visemes = visemes
         self.fade_s = float(fade_s)
-        self.name = name
+        self.name = name if name is not None else base.name
         self.layout = base.layout.extended(
             [j for c in clip_list for j in c.rotations],
             [*visemes.morphs, *morphs, *(m for c in clip_list for m in c.weights)],

@@ -24,7 +24,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="where session folders are written (default: ./sessions)",
     )
     parser.add_argument(
-        "--utterances", type=Path, default=None, help="utterance library folder (utterances/<name>)"
+        "--utterances",
+        type=Path,
+        default=None,
+        help="utterance library folder (default: utterances/demo when present)",
     )
     parser.add_argument("--rate", type=float, default=90.0, help="frame rate in Hz (default 90)")
     parser.add_argument(
@@ -46,6 +49,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=("conversation", "full"),
         default="conversation",
         help="initial camera: head and torso (default) or the whole body",
+    )
+    parser.add_argument(
+        "--audio-device",
+        default=None,
+        metavar="NAME",
+        help="audio output device (index or part of its name; default: the default device, "
+        "or silence without one)",
+    )
+    parser.add_argument(
+        "--tts",
+        choices=("festival", "espeak", "off"),
+        default=None,
+        help="voice of the Say field (default: festival, else espeak-ng)",
     )
     parser.add_argument("--seed", type=int, default=None, help="seed for the behaviours")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -69,5 +85,14 @@ def run(args: argparse.Namespace) -> int:
             gl_samples=args.msaa,
             utterances=args.utterances,
             framing=args.framing,
+            audio_device=_device(args.audio_device),
+            tts=args.tts,
         )
     )
+
+
+def _device(name: str | None) -> int | str | None:
+    """Return a device index when ``name`` is a number, else the name (or ``None``)."""
+    if name is not None and name.strip().isdigit():
+        return int(name)
+    return name

@@ -49,6 +49,7 @@ from woz_app.control.frame_stats import FrameStats, FrameSummary
 from woz_app.control.idle import idle_motion
 from woz_app.control.speech_port import SpeechPort, SpeechReply
 from woz_app.control.utterance_controller import (
+    PROBLEM_REPEAT_S,
     HeardClock,
     NowPlaying,
     PlayMode,
@@ -58,6 +59,7 @@ from woz_app.control.utterance_controller import (
 from woz_app.control.utterance_cue import UtteranceCue, cue_motion, library_cue, speech_cue
 
 __all__ = [
+    "PROBLEM_REPEAT_S",
     "AudioEnded",
     "AudioEvent",
     "AudioPort",

@@ -44,6 +44,7 @@ layer's next sample (the next frame).
 
 from __future__ import annotations
 
+import re
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -65,6 +66,7 @@ from woz_app.motion import ClipData
 from woz_app.session import JsonValue
 
 __all__ = [
+    "PROBLEM_REPEAT_S",
     "HeardClock",
     "LogSink",
     "NowPlaying",
@@ -78,6 +80,13 @@ LogSink = Callable[[str, dict[str, JsonValue], "float | None"], object]
 
 MAX_QUEUE = 16
 """Utterances that may wait in the queue."""
+
+PROBLEM_REPEAT_S = 30.0
+"""An audio problem of the same kind (its message with the numbers left out) is told again
+after this long at the earliest (s): a loaded machine's underflows are reported every
+second by the engine."""
+
+_NUMBER = re.compile(r"\d+(?:\.\d+)?")
 
 
 class PlayMode(StrEnum):
@@ -232,19 +241,26 @@ class UtteranceController:
         self.mode = PlayMode.INTERRUPT
         self._cues: dict[str, UtteranceCue] = {}
         self._motions: dict[str, UtteranceMotion] = {}
+        self._notes: dict[str, tuple[str, ...]] = {}
         self._queue: deque[_Entry] = deque()
         self._current: _Playing | None = None
         self._sounding: dict[int, _Playing] = {}  # handle → every sound not yet ended
         self._next_key = 1
         self._said = 0
         self._t: float | None = None
+        self._problems: dict[str, float] = {}  # kind of audio problem → when last told
         self._listeners: list[Listener] = []
 
     # ------------------------------------------------------------------ the library
     def set_cues(self, cues: Iterable[UtteranceCue]) -> None:
-        """Use these cues (the loaded library); their motions are built now."""
+        """Use these cues (the loaded library); their motions are built now.
+
+        What a cue plays without (a gesture clip or an expression the character lacks) is
+        kept in :meth:`notes` and told once, in one warning for the whole library.
+        """
         self._cues = {}
         self._motions = {}
+        self._notes = {}
         for cue in cues:
             if cue.id in self._cues:
                 continue
@@ -252,9 +268,23 @@ class UtteranceController:
             if cue.enabled:
                 motion, warnings = cue_motion(cue, self.layer, self._clips)
                 self._motions[cue.id] = motion
-                for text in warnings:
-                    self._warn(text)
+                if warnings:
+                    self._notes[cue.id] = warnings
+        if len(self._notes) == 1:
+            for text in next(iter(self._notes.values())):
+                self._warn(text)
+        elif self._notes:
+            ids = list(self._notes)
+            self._warn(
+                f"{len(ids)} utterances play without gestures or expressions the character "
+                f"lacks ({', '.join(ids[:4])}{' …' if len(ids) > 4 else ''}); their buttons' "
+                "tooltips say which"
+            )
         self._changed()
+
+    def notes(self, cue_id: str) -> tuple[str, ...]:
+        """Return what cue ``cue_id`` plays without (gestures the character lacks …)."""
+        return self._notes.get(cue_id, ())
 
     @property
     def cues(self) -> tuple[UtteranceCue, ...]:
@@ -395,7 +425,7 @@ class UtteranceController:
             elif isinstance(event, AudioEnded):
                 changed |= self._on_ended(event)
             elif isinstance(event, AudioProblem):
-                self._warn(f"Audio: {event.message}")
+                self._on_problem(event, t)
         if self.speech is not None:
             for reply in self.speech.poll():
                 changed |= self._on_reply(reply)
@@ -563,6 +593,14 @@ class UtteranceController:
         for text in warnings:
             self._warn(text)
         return True
+
+    def _on_problem(self, event: AudioProblem, t: float) -> None:
+        kind = _NUMBER.sub("#", event.message)
+        last = self._problems.get(kind)
+        if last is not None and t - last < PROBLEM_REPEAT_S:
+            return
+        self._problems[kind] = t
+        self._warn(f"Audio: {event.message}")
 
     def _log_gestures(self, playing: _Playing, t: float | None) -> None:
         onset = playing.onset_t

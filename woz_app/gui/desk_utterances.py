@@ -101,7 +101,8 @@ def build_desk_utterances(
     character
         The loaded character (``None``: the stand-in figure; its mouth does not move).
     clips
-        The character's clips (gestures).
+        The character's clips (gestures).  A gesture or expression the character lacks does
+        not disable its utterance: it plays without it (the button's tooltip says so).
     library
         The utterance library folder, or ``None``.
     desk
@@ -154,13 +155,7 @@ def build_desk_utterances(
     loaded: Library | None = None
     if library is not None:
         try:
-            loaded, cues = load_desk_cues(
-                library,
-                engine.sample_rate_hz,
-                engine.channels,
-                clips=set(clips) if character is not None else None,
-                expressions=set(morphs) if character is not None else None,
-            )
+            loaded, cues = load_desk_cues(library, engine.sample_rate_hz, engine.channels)
         except (WozError, OSError) as exc:
             desk.report(Level.ERROR, f"The utterance library cannot be loaded: {exc}", "utterances")
         else:

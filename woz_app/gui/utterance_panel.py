@@ -306,6 +306,7 @@ class UtterancePanel(QWidget):
                 )
             if reason:
                 lines.append(f"Cannot play: {reason}")
+            lines.extend(f"Note: {note}" for note in ctl.notes(cue.id))
             tip = "\n".join(lines)
             if button.toolTip() != tip:
                 button.setToolTip(tip)
