@@ -184,12 +184,12 @@ def commands(paths: tuple[Path, ...] = DOC_FILES) -> list[Command]:
 def make_workspace(folder: Path) -> Path:
     """Make ``folder`` look like the repository root to the documented commands; return it.
 
-    The bundled characters, the tests (their data, and ``tests.docs.limits_table`` for
+    The bundled characters and utterance libraries, the tests (their data, and ``tests.docs.limits_table`` for
     ``python -m``) and uv's folder are linked; the docs, README and project files are copied, so
     commands that rewrite or add to them change the copies only.
     """
     folder.mkdir(parents=True, exist_ok=True)
-    for name in ("characters", "tests", ".tools"):
+    for name in ("characters", "utterances", "tests", ".tools"):
         if (REPO_ROOT / name).exists():
             (folder / name).symlink_to(REPO_ROOT / name, target_is_directory=True)
     shutil.copytree(REPO_ROOT / "docs", folder / "docs")

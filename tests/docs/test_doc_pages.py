@@ -154,7 +154,7 @@ def test_the_command_check_sees_planned_commands() -> None:
     planned = [body for heading, body in _sections(text) if "planned" in heading.lower()]
     assert planned
     named = {m.group(1) for m in _WOZ_COMMAND.finditer(_code(planned[0]))}
-    assert {"lipsync", "simulate", "utterances"} <= named
+    assert "simulate" in named
 
 
 def test_every_command_is_described_in_the_readme() -> None:
