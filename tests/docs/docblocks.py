@@ -184,9 +184,10 @@ def commands(paths: tuple[Path, ...] = DOC_FILES) -> list[Command]:
 def make_workspace(folder: Path) -> Path:
     """Make ``folder`` look like the repository root to the documented commands; return it.
 
-    The bundled characters and utterance libraries, the tests (their data, and ``tests.docs.limits_table`` for
-    ``python -m``) and uv's folder are linked; the docs, README and project files are copied, so
-    commands that rewrite or add to them change the copies only.
+    The bundled characters and utterance libraries, the tests (their data, and
+    ``tests.docs.limits_table`` for ``python -m``) and uv's folder are linked; the docs, README
+    and project files are copied, so commands that rewrite or add to them change the copies
+    only.
     """
     folder.mkdir(parents=True, exist_ok=True)
     for name in ("characters", "utterances", "tests", ".tools"):
