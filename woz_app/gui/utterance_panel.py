@@ -150,6 +150,7 @@ class UtterancePanel(QWidget):
         self._button_layout.setContentsMargins(0, 0, 0, 0)
         scroll = QScrollArea()
         scroll.setWidgetResizable(True)
+        scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
         scroll.setWidget(self._button_area)
         controls = QHBoxLayout()
         controls.addWidget(self.stop_button)
@@ -211,7 +212,7 @@ class UtterancePanel(QWidget):
             button.setObjectName(f"utterance_{cue.id}")
             button.clicked.connect(lambda _=False, i=cue.id: self.trigger(i))
             n = grid.count()
-            grid.addWidget(button, n // 2, n % 2)
+            grid.addWidget(button, n, 0)  # one column: the dock stays narrow, nothing is cut
             self.buttons[cue.id] = button
             if cue.hotkey is not None:
                 self._bind(cue, taken)
