@@ -20,6 +20,7 @@ from pathlib import Path
 
 from woz_app import limits as limits_module
 from woz_app.limits import Limits
+from woz_app.motion.xmlfile.docgen import splice_generated
 
 __all__ = [
     "BEGIN",
@@ -125,13 +126,7 @@ def render_table() -> str:
 
 def update_file(path: Path) -> bool:
     """Rewrite the generated part of ``path``; return whether it changed."""
-    text = path.read_text(encoding="utf-8")
-    start, end = text.index(BEGIN), text.index(END) + len(END)
-    new = text[:start] + render_table() + text[end:]
-    if new == text:
-        return False
-    path.write_text(new, encoding="utf-8")
-    return True
+    return splice_generated(path, BEGIN, END, render_table())
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ from woz_app.motion.xmlfile.schema import Attr, TagSpec
 from woz_app.motion.xmlfile.tags import SPECS
 from woz_app.motion.xmlfile.values import RandomValue
 
-__all__ = ["BEGIN", "END", "render_reference", "update_file"]
+__all__ = ["BEGIN", "END", "render_reference", "splice_generated", "update_file"]
 
 BEGIN = "<!-- BEGIN GENERATED TAG REFERENCE (python -m woz_app.motion.xmlfile.docgen FILE) -->"
 END = "<!-- END GENERATED TAG REFERENCE -->"
@@ -105,15 +105,24 @@ def render_reference() -> str:
     return "\n".join(lines)
 
 
-def update_file(path: Path) -> bool:
-    """Rewrite the generated part of ``path``; return whether it changed."""
+def splice_generated(path: Path, begin: str, end: str, block: str) -> bool:
+    """Replace the text from the ``begin`` marker to the ``end`` marker of ``path`` by ``block``.
+
+    ``block`` carries the markers itself.  Returns whether the file changed (it is not
+    rewritten when nothing changed).
+    """
     text = path.read_text(encoding="utf-8")
-    start, end = text.index(BEGIN), text.index(END) + len(END)
-    new = text[:start] + render_reference() + text[end:]
+    start, stop = text.index(begin), text.index(end) + len(end)
+    new = text[:start] + block + text[stop:]
     if new == text:
         return False
     path.write_text(new, encoding="utf-8")
     return True
+
+
+def update_file(path: Path) -> bool:
+    """Rewrite the generated part of ``path``; return whether it changed."""
+    return splice_generated(path, BEGIN, END, render_reference())
 
 
 if __name__ == "__main__":
