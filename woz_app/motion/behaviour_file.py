@@ -119,6 +119,7 @@ class Behaviour:
         self._cache: dict[int, Any] = {}
         self._counts: dict[str, int] = {}
         self._inputs: dict[str, Input] = {}
+        self._built_inputs: set[str] = set()
         self._load_clips()
         self.layout: ChannelLayout = self._layout()
         for name in sorted(doc.inputs):
@@ -200,6 +201,7 @@ class Behaviour:
             ),
         )
         built = builder.build(node)
+        self._built_inputs.update(builder.inputs_read)
         built.seed(np.random.SeedSequence([self.seed, zlib.crc32(name.encode()), k]))
         if isinstance(built, Motion) and builder.uses_inputs:
             return InputRoot(built, clock)
@@ -255,8 +257,12 @@ class Behaviour:
 
     @property
     def inputs(self) -> frozenset[str]:
-        """Names of the inputs the file reads (``$name`` and ``<Input>``)."""
-        return self._doc.inputs
+        """Names of the inputs the file reads.
+
+        These are its ``$name`` bindings and ``<Input>`` elements, and the inputs elements
+        read by default (``participant.speaking`` of the behaviour package's ``<Nod>``).
+        """
+        return self._doc.inputs | frozenset(self._built_inputs)
 
     def feed(self, name: str, t: float, value: float | npt.ArrayLike) -> None:
         """Feed input ``name`` the sample ``value`` taken at behaviour time ``t`` (seconds).

@@ -115,6 +115,8 @@ class Builder:
         self.base_dir = base_dir
         self.loaders = loaders
         self.uses_inputs = False
+        self.inputs_read: set[str] = set()
+        """Names of the inputs this build read (``$name`` bindings and tags' default inputs)."""
         self.cache = cache
         self.rng = rng if rng is not None else np.random.default_rng(0)
 
@@ -252,4 +254,5 @@ class Builder:
             store = Input(name, default)
             self.inputs[name] = store
         self.uses_inputs = True
+        self.inputs_read.add(name)
         return TimedInput(store, self.clock)
