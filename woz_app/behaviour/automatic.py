@@ -29,6 +29,8 @@ from woz_app.motion import Motion, MotionError
 from woz_app.motion.ops import smoothstep
 
 __all__ = [
+    "CHARACTER_HEADING",
+    "CHARACTER_ROOT",
     "CHARACTER_SPEAKING",
     "ENABLED",
     "PARTICIPANT_POSITION",
@@ -55,6 +57,10 @@ PARTICIPANT_PRESENT: Final = "participant.present"
 proxemics then fall back to idle behaviour: look around ahead, stand still)."""
 CHARACTER_SPEAKING: Final = "character.speaking"
 """Input: 1 while the character's own utterance or free speech is heard, else 0."""
+CHARACTER_ROOT: Final = "character.root"
+"""Input: the character's root ``(x, y, z)`` m in scene space, from the previous frame's pose."""
+CHARACTER_HEADING: Final = "character.heading_deg"
+"""Input: the character's heading about +Y in degrees (0 = facing +Z), from the previous frame."""
 
 ENABLED: Final = "enabled"
 """The on/off parameter every behaviour has (1 on, 0 off)."""
