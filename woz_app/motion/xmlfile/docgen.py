@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import re
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,7 @@ from woz_app.motion.xmlfile.schema import Attr, TagSpec
 from woz_app.motion.xmlfile.tags import SPECS
 from woz_app.motion.xmlfile.values import RandomValue
 
-__all__ = ["BEGIN", "END", "render_reference", "splice_generated", "update_file"]
+__all__ = ["BEGIN", "END", "render_reference", "render_tags", "splice_generated", "update_file"]
 
 BEGIN = "<!-- BEGIN GENERATED TAG REFERENCE (python -m woz_app.motion.xmlfile.docgen FILE) -->"
 END = "<!-- END GENERATED TAG REFERENCE -->"
@@ -93,15 +94,30 @@ def _tag(spec: TagSpec) -> list[str]:
 
 def render_reference() -> str:
     """Return the generated Markdown reference of every tag (between the markers)."""
-    lines = [BEGIN, ""]
-    for key, title in _CATEGORIES:
-        specs = [s for s in SPECS.values() if s.category == key]
-        if not specs:
+    return render_tags(SPECS.values(), _CATEGORIES, BEGIN, END)
+
+
+def render_tags(
+    specs: Iterable[TagSpec],
+    categories: Iterable[tuple[str, str]],
+    begin: str,
+    end: str,
+) -> str:
+    """Return a Markdown reference of ``specs`` by category (``(key, title)`` pairs, in order).
+
+    Used for the language's own tags and for the tags other packages add (the behaviour
+    package's automatic behaviours); ``begin``/``end`` are the markers around the block.
+    """
+    all_specs = list(specs)
+    lines = [begin, ""]
+    for key, title in categories:
+        chosen = [s for s in all_specs if s.category == key]
+        if not chosen:
             continue
         lines += [f"## {title}", ""]
-        for spec in specs:
+        for spec in chosen:
             lines += _tag(spec)
-    lines.append(END)
+    lines.append(end)
     return "\n".join(lines)
 
 
