@@ -31,10 +31,11 @@ from woz_app.render import ensure_gl_platform
 from woz_app.session import Clock, SessionClock
 
 if TYPE_CHECKING:
-    from PySide6.QtWidgets import QApplication
+    from PySide6.QtWidgets import QApplication, QWidget
 
     from woz_app.audio import AudioEngine
     from woz_app.character.model import Character
+    from woz_app.gui.desk_living import DeskLiving
     from woz_app.gui.desk_utterances import DeskUtterances
     from woz_app.gui.desk_window import DeskWindow
     from woz_app.gui.frame_loop import FrameLoop
@@ -91,6 +92,17 @@ class DeskOptions:
         off under software GL (Mesa llvmpipe), which runs about twice as fast without.
     framing
         The views' initial camera: ``conversation`` (head and torso) or ``full``.
+    tracker
+        Where the participant's head comes from (``simulated``, ``osc:PORT``, ``lsl:name=…``,
+        ``replay:SESSION``; see :func:`woz_app.devices.open_tracker.open_tracker`); ``None``:
+        ``simulated`` (dragged in the top-down view).
+    calibration
+        The tracker's calibration file (tracker frame → scene space); ``None``: identity.
+    microphone
+        Input device (index or name part) for the speaking detector, ``off``, or ``None``: the
+        default input when there is one.
+    record_mic
+        Record the microphone to ``mic.wav`` in each session.
     """
 
     character: Path | None = None
@@ -103,6 +115,10 @@ class DeskOptions:
     framing: str = "conversation"
     audio_device: int | str | None = None
     tts: str | None = None
+    tracker: str | None = None
+    calibration: Path | None = None
+    microphone: str | None = None
+    record_mic: bool = False
 
 
 @dataclass(slots=True)
@@ -116,12 +132,15 @@ class Desk:
     animation_clock: Clock
     clip_player: ClipPlayer
     utterances: DeskUtterances | None = None
+    living: DeskLiving | None = None
 
     def close(self) -> None:
-        """Close the window (which stops the loop and any session), then the audio."""
+        """Close the window (which stops the loop and any session), the audio and devices."""
         self.window.close()
         if self.utterances is not None:
             self.utterances.close()
+        if self.living is not None:
+            self.living.close()
 
 
 def git_revision(root: Path = REPO_ROOT) -> str | None:
@@ -323,7 +342,15 @@ def build_desk(
         behaviour = behaviour_path(character, folder)
     else:
         behaviour = None
-    motion = default_motion(behaviour, messages.append, character, options.seed)
+    from woz_app.behaviour.automatic import DecisionLog
+    from woz_app.control import idle_motion
+    from woz_app.control.character_motion import load_character_behaviour
+
+    decisions = DecisionLog()
+    loaded = load_character_behaviour(
+        behaviour, character, messages.append, decisions, options.seed
+    )
+    motion = loaded.main if loaded is not None else idle_motion()
     clips = desk_clips(character, messages.append)
     from woz_app.render.framing import STAND_IN, heights_of
 
@@ -370,7 +397,26 @@ def build_desk(
     player = ClipPlayer(layer, clips, controller.log_gesture)
     loop = FrameLoop(layer, animation_clock.now, controller, options.rate_hz)
     loop.tick_hooks.append(utterances.controller.tick)
+    from woz_app.gui.desk_living import build_desk_living
+    from woz_app.gui.living_docks import build_living_docks
+
+    living = build_desk_living(
+        loaded,
+        decisions,
+        layer,
+        controller,
+        animation_clock.now,
+        lambda: character_heard(utterances),
+        tracker=options.tracker,
+        calibration=options.calibration,
+        microphone=options.microphone,
+        record_mic=options.record_mic,
+    )
+    loop.tick_hooks.append(living.tick)
+    loop.pose_hooks.append(living.after_sample)
     panel = build_utterance_panel(utterances, animation_clock.now, DeskWindow.DESK_KEYS)
+    reserved = {**DeskWindow.DESK_KEYS, **utterance_keys(panel)}
+    docks = build_living_docks(living, animation_clock.now, reserved)
     window = DeskWindow(
         controller,
         loop,
@@ -379,8 +425,33 @@ def build_desk(
         utterance_panel=panel,
         figure=heights,
         framing=options.framing,
+        docks=docks,
     )
-    return Desk(app, window, controller, loop, animation_clock, player, utterances)
+    return Desk(app, window, controller, loop, animation_clock, player, utterances, living)
+
+
+def character_heard(utterances: DeskUtterances) -> bool:
+    """Return whether the character's own speech is being heard (an utterance past onset)."""
+    playing = utterances.controller.now_playing
+    return (
+        playing is not None and playing.heard_s is not None and playing.heard_s < playing.duration_s
+    )
+
+
+def utterance_keys(panel: QWidget | None) -> dict[str, str]:
+    """Return the keys the utterance panel took (Qt portable text → what), for other panels."""
+    from PySide6.QtGui import QKeySequence
+
+    from woz_app.gui.utterance_panel import PANEL_KEYS, UtterancePanel
+
+    if not isinstance(panel, UtterancePanel):
+        return {}
+    keys = dict(PANEL_KEYS)
+    for cue_id, shortcut in panel.shortcuts.items():
+        keys[shortcut.key().toString(QKeySequence.SequenceFormat.PortableText)] = (
+            f"utterance {cue_id}"
+        )
+    return keys
 
 
 def run_desk(options: DeskOptions) -> int:
@@ -430,3 +501,5 @@ def run_desk(options: DeskOptions) -> int:
         desk.controller.shutdown()
         if desk.utterances is not None:
             desk.utterances.close()
+        if desk.living is not None:
+            desk.living.close()

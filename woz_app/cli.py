@@ -27,6 +27,7 @@ COMMANDS: dict[str, str] = {
     "bench": "measure the engine, the renderer or audio/visual sync",
     "utterances": "build an utterance library: viseme tracks, and audio from text with --tts",
     "lipsync": "make a viseme track from speech audio",
+    "simulate": "run the character headless from a scenario file into a session folder",
 }
 
 

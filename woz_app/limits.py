@@ -77,6 +77,8 @@ class Limits:
     """One line of a session's ``events.jsonl``, or one event (an OSC packet, a marker)."""
     max_log_mb: float = 2048.0
     """A session's ``events.jsonl`` (or its fallback file) read back whole."""
+    max_stream_mb: float = 256.0
+    """A session's high-rate stream (``tracker.tsv``, ``mic.tsv``) read back whole (replay)."""
 
     max_json_depth: int = 64
     """Nesting depth of a JSON document (glTF, clip JSON, an event line)."""
@@ -94,6 +96,8 @@ class Limits:
     """Frames a behaviour's MotionGraph or PCA samples its clips into (all clips, at its rate)."""
     max_utterances: int = 10_000
     """Utterances of one utterance library (``utterances.toml``)."""
+    max_scenario_entries: int = 200_000
+    """Entries of one ``woz-app simulate`` scenario file, all its lists together."""
 
     max_nodes: int = 100_000
     """Nodes, meshes, accessors or other array entries of one glTF file."""

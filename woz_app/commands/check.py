@@ -91,11 +91,16 @@ def check_behaviour(path: Path, seed: int | None = None, loaders: Any = None) ->
 
     ``loaders``: the clip loaders to resolve ``src=`` with (default: every file type, unfitted).
     """
+    from woz_app.behaviour.automatic import DecisionLog
+    from woz_app.behaviour.tags import behaviour_tags
     from woz_app.motion import load_behaviour
 
     try:
         behaviour = load_behaviour(
-            path, seed, loaders=_clip_loaders() if loaders is None else loaders
+            path,
+            seed,
+            loaders=_clip_loaders() if loaders is None else loaders,
+            tags=behaviour_tags(DecisionLog()),
         )
     except (WozError, OSError, ValueError) as exc:  # BehaviourError names file and line
         return 1, [], [_one_line(exc, path)]

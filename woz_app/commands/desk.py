@@ -63,6 +63,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="voice of the Say field (default: festival, else espeak-ng)",
     )
+    parser.add_argument(
+        "--tracker",
+        default=None,
+        metavar="SPEC",
+        help="where the participant's head comes from: simulated (default: dragged in the "
+        "Floor view), osc:[HOST:]PORT[/address], lsl:name=NAME, lsl:type=TYPE or "
+        "replay:SESSION_DIR",
+    )
+    parser.add_argument(
+        "--calibration",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="the tracker's calibration (TOML: tracker frame to scene space; default identity)",
+    )
+    parser.add_argument(
+        "--microphone",
+        default=None,
+        metavar="NAME",
+        help="input device for the participant's speaking detector (index or part of its "
+        "name, or off; default: the default input when there is one)",
+    )
+    parser.add_argument(
+        "--record-mic",
+        action="store_true",
+        help="record the microphone to mic.wav in each session",
+    )
     parser.add_argument("--seed", type=int, default=None, help="seed for the behaviours")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
 
@@ -87,6 +114,10 @@ def run(args: argparse.Namespace) -> int:
             framing=args.framing,
             audio_device=_device(args.audio_device),
             tts=args.tts,
+            tracker=args.tracker,
+            calibration=args.calibration,
+            microphone=args.microphone,
+            record_mic=args.record_mic,
         )
     )
 

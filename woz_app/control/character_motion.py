@@ -4,9 +4,10 @@
 animations (``file.glb#clip``) or VRMA files; :func:`behaviour_loaders` registers the
 character package's loaders with the motion package, fitted to the character's skeleton
 (:func:`woz_app.character.clip_files.clip_loaders`), so a BVH clip plays on this character's
-rest pose.  :func:`load_character_motion` gives the desk its motion: the behaviour's ``main``,
-or the built-in idle motion when there is no behaviour or it cannot be loaded (reported, so the
-desk always starts).
+rest pose.  The behaviour package's automatic behaviours (``<Blink>``, ``<Gaze>`` …) are part
+of the language here.  :func:`load_character_behaviour` gives the desk its behaviour, or
+``None`` (reported) when there is none or it cannot be loaded, so the desk always starts with
+the built-in idle motion; :func:`load_character_motion` gives just the motion.
 """
 
 from __future__ import annotations
@@ -14,13 +15,20 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from woz_app.behaviour.automatic import DecisionLog
+from woz_app.behaviour.tags import behaviour_tags
 from woz_app.character.clip_files import clip_loaders
 from woz_app.character.model import Character
 from woz_app.control.idle import idle_motion
 from woz_app.errors import WozError
-from woz_app.motion import ClipLoaders, Motion, load_behaviour
+from woz_app.motion import Behaviour, ClipLoaders, Motion, load_behaviour
 
-__all__ = ["behaviour_loaders", "behaviour_path", "load_character_motion"]
+__all__ = [
+    "behaviour_loaders",
+    "behaviour_path",
+    "load_character_behaviour",
+    "load_character_motion",
+]
 
 
 def behaviour_loaders(character: Character | None = None) -> ClipLoaders:
@@ -47,6 +55,42 @@ def behaviour_path(character: Character | None, folder: Path | None = None) -> P
     return None
 
 
+def load_character_behaviour(
+    behaviour: Path | None,
+    character: Character | None,
+    report: Callable[[str], object],
+    decisions: DecisionLog,
+    seed: int | None = None,
+) -> Behaviour | None:
+    """Load the behaviour file with the automatic behaviours' tags, or return ``None``.
+
+    Parameters
+    ----------
+    behaviour
+        The behaviour file, or ``None``.
+    character
+        The character whose skeleton the clips are fitted to (``None``: unfitted).
+    report
+        Receives a message when the file cannot be loaded (``None`` is returned then).
+    decisions
+        Where the behaviours' decisions are recorded.
+    seed
+        Overrides the file's seed.
+    """
+    if behaviour is None:
+        return None
+    try:
+        return load_behaviour(
+            behaviour,
+            seed,
+            loaders=behaviour_loaders(character),
+            tags=behaviour_tags(decisions),
+        )
+    except (WozError, OSError, ValueError) as exc:
+        report(f"The behaviour {behaviour} cannot be loaded ({exc}); the idle motion runs.")
+        return None
+
+
 def load_character_motion(
     behaviour: Path | None,
     character: Character | None,
@@ -55,21 +99,7 @@ def load_character_motion(
 ) -> Motion:
     """Return the behaviour's ``main`` motion, or :func:`~woz_app.control.idle_motion`.
 
-    Parameters
-    ----------
-    behaviour
-        The behaviour file, or ``None`` (the idle motion runs).
-    character
-        The character whose skeleton the clips are fitted to (``None``: unfitted).
-    report
-        Receives a message when the file cannot be loaded (the idle motion runs then).
-    seed
-        Overrides the file's seed.
+    As :func:`load_character_behaviour`, with the decisions kept in a log of its own.
     """
-    if behaviour is None:
-        return idle_motion()
-    try:
-        return load_behaviour(behaviour, seed, loaders=behaviour_loaders(character)).main
-    except (WozError, OSError, ValueError) as exc:
-        report(f"The behaviour {behaviour} cannot be loaded ({exc}); the idle motion runs.")
-        return idle_motion()
+    loaded = load_character_behaviour(behaviour, character, report, DecisionLog(), seed)
+    return loaded.main if loaded is not None else idle_motion()

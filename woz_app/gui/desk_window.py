@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import ClassVar
 
 from PySide6.QtCore import Qt, QTimer
@@ -14,6 +14,7 @@ from woz_app.control import ClipPlayer, DeskController, DeskMessage, DeskState, 
 from woz_app.gui.clip_panel import ClipPanel
 from woz_app.gui.frame_loop import FrameLoop
 from woz_app.gui.gl_view import CharacterView
+from woz_app.gui.living_docks import LivingDock
 from woz_app.gui.messages_panel import MessagesPanel
 from woz_app.gui.participant_window import ParticipantWindow
 from woz_app.gui.session_panel import SessionPanel
@@ -51,6 +52,11 @@ class DeskWindow(QMainWindow):
     framing
         The desk view's initial framing (``conversation`` or ``full``); the participant
         window always uses the conversational framing, straight from the front.
+    docks
+        Further panels to dock (the living character's behaviours, floor, inputs and
+        events); docks for the same area after the first are tabbed with it, each visible
+        one's ``refresh()`` is called :attr:`PANEL_REFRESH_MS` apart and its
+        ``error_shown`` goes to the status bar.
     """
 
     STATUS_INTERVAL_MS = 500
@@ -74,6 +80,7 @@ class DeskWindow(QMainWindow):
         utterance_panel: QWidget | None = None,
         figure: FigureHeights = STAND_IN,
         framing: Framing | str = Framing.CONVERSATION,
+        docks: Sequence[LivingDock] = (),
     ) -> None:
         super().__init__(parent)
         self.controller = controller
@@ -93,11 +100,12 @@ class DeskWindow(QMainWindow):
         self.session_panel.notes.setTabChangesFocus(True)  # keyboard alone: Tab leaves Notes
         self.messages = MessagesPanel()
         self._dock("Session", self.session_panel, Qt.DockWidgetArea.RightDockWidgetArea)
+        right_tab: QDockWidget | None = None  # the Floor is tabbed with the Clips
         self.clip_panel: ClipPanel | None = None
         if clip_player is not None:
             self.clip_panel = ClipPanel(clip_player)
             self.clip_panel.error_shown.connect(self._on_panel_error)
-            self._dock("Clips", self.clip_panel, Qt.DockWidgetArea.RightDockWidgetArea)
+            right_tab = self._dock("Clips", self.clip_panel, Qt.DockWidgetArea.RightDockWidgetArea)
         self.utterance_panel = utterance_panel
         if utterance_panel is not None:
             self._dock("Utterances", utterance_panel, Qt.DockWidgetArea.LeftDockWidgetArea)
@@ -107,6 +115,28 @@ class DeskWindow(QMainWindow):
         messages_dock = self._dock(
             "Messages", self.messages, Qt.DockWidgetArea.BottomDockWidgetArea
         )
+        self.docks: dict[str, QWidget] = {}
+        tab_with: dict[Qt.DockWidgetArea, QDockWidget] = {
+            Qt.DockWidgetArea.BottomDockWidgetArea: messages_dock
+        }
+        if right_tab is not None:
+            tab_with[Qt.DockWidgetArea.RightDockWidgetArea] = right_tab
+        raised: list[QDockWidget] = []
+        for extra in docks:
+            dock = self._dock(extra.title, extra.widget, extra.area)
+            first = tab_with.get(extra.area)
+            if first is None:
+                tab_with[extra.area] = dock
+            else:
+                self.tabifyDockWidget(first, dock)
+            if extra.area != Qt.DockWidgetArea.BottomDockWidgetArea and not raised:
+                raised.append(dock)
+            self.docks[extra.title] = extra.widget
+            shown = getattr(extra.widget, "error_shown", None)
+            if shown is not None:
+                shown.connect(self._on_panel_error)
+        for dock in (*raised, messages_dock):
+            dock.raise_()
         self.resizeDocks([messages_dock], [130], Qt.Orientation.Vertical)
 
         self.frame_label = QLabel("– fps")
@@ -127,6 +157,20 @@ class DeskWindow(QMainWindow):
         self._status_timer.setInterval(self.STATUS_INTERVAL_MS)
         self._status_timer.timeout.connect(self._on_status_timer)
         self._status_timer.start()
+        self._panel_timer = QTimer(self)
+        self._panel_timer.setInterval(self.PANEL_REFRESH_MS)
+        self._panel_timer.timeout.connect(self._refresh_panels)
+        if self.docks:
+            self._panel_timer.start()
+
+    PANEL_REFRESH_MS = 66
+    """How often the docked panels re-read what they show (about 15 Hz)."""
+
+    def _refresh_panels(self) -> None:
+        for widget in self.docks.values():
+            refresh = getattr(widget, "refresh", None)
+            if refresh is not None and widget.isVisible():
+                refresh()
 
     # ------------------------------------------------------------------ layout
     def _dock(self, title: str, widget: QWidget, area: Qt.DockWidgetArea) -> QDockWidget:
@@ -315,6 +359,7 @@ class DeskWindow(QMainWindow):
     def closeEvent(self, event: QCloseEvent) -> None:
         """Stop the session (logged as ``quit``), the loop and the participant window."""
         self._status_timer.stop()
+        self._panel_timer.stop()
         self.loop.stop()
         self.close_participant_window()
         self.controller.shutdown()

@@ -1,7 +1,9 @@
 """The frame loop: a ``QTimer`` tick on the main thread (DESIGN §9).
 
 Each tick reads the clock once, runs the tick hooks with that time (the utterance controller
-takes the audio engine's news there, before the motion is sampled), samples the motion, hands
+takes the audio engine's news there, and the living character its inputs, before the motion
+is sampled), samples the motion, runs the pose hooks (the living character logs its
+behaviours' decisions), hands
 the pose to every view and to the controller (which logs ``character_state`` at 10 Hz during
 a session) and lets the controller check the session log.  An exception inside a tick is
 caught at the tick boundary, reported (once per distinct message, so a persistent fault does
@@ -18,7 +20,7 @@ from PySide6.QtCore import QObject, Qt, QTimer, Signal
 
 from woz_app.control import DeskController, Level
 from woz_app.gui.gl_view import CharacterView
-from woz_app.motion import Motion
+from woz_app.motion import Motion, Pose
 
 __all__ = ["FrameLoop"]
 
@@ -69,6 +71,8 @@ class FrameLoop(QObject):
         self.hooks_ms = 0.0
         self.tick_hooks: list[Callable[[float], object]] = []
         """Called with the tick's time before the motion is sampled."""
+        self.pose_hooks: list[Callable[[float, Pose], object]] = []
+        """Called with the tick's time and pose after the motion is sampled."""
 
     def start(self) -> None:
         """Start ticking."""
@@ -104,6 +108,8 @@ class FrameLoop(QObject):
             start = time.perf_counter()
             pose = self.motion.sample(t)
             self.sample_ms = (time.perf_counter() - start) * 1e3
+            for pose_hook in self.pose_hooks:
+                pose_hook(t, pose)
             for view in self.views:
                 view.set_pose(pose, self.sample_ms)
             self._controller.on_frame(pose)
