@@ -378,20 +378,21 @@ def test_the_jack_microphone_detects_speech_played_into_it(jack_input: int, tmp_
 
     mic = Microphone(jack_input, now=time.monotonic)
     recorder = mic.start_recording(tmp_path)
-    with (
-        mic,
-        sd.OutputStream(
+    # Other programs may use the server too: our ports are the ones that appear as we open.
+    before = set(_jack_ports())
+    with mic:
+        with_mic = set(_jack_ports())
+        with sd.OutputStream(
             device=jack_input, channels=1, samplerate=rate, dtype="float32", callback=play
-        ),
-    ):
-        ports = _jack_ports()
-        outs = [p for p in ports if re.fullmatch(r"PortAudio[^:]*:out_\d+", p)]
-        ins = [p for p in ports if re.fullmatch(r"PortAudio[^:]*:in_\d+", p)]
-        assert len(outs) == 1 and len(ins) == 1, f"JACK ports: {ports}"
-        subprocess.run(["jack_connect", outs[0], ins[0]], check=True, timeout=10)
-        time.sleep(0.1)
-        position[0] = 0
-        time.sleep(signal.size / rate + HANGOVER_S + 0.3)
+        ):
+            with_both = set(_jack_ports())
+            ins = [p for p in with_mic - before if re.search(r":in_\d+$", p)]
+            outs = [p for p in with_both - with_mic if re.search(r":out_\d+$", p)]
+            assert len(outs) == 1 and len(ins) == 1, f"JACK ports: {sorted(with_both)}"
+            subprocess.run(["jack_connect", outs[0], ins[0]], check=True, timeout=10)
+            time.sleep(0.1)
+            position[0] = 0
+            time.sleep(signal.size / rate + HANGOVER_S + 0.3)
     changes = mic.drain_changes()
     assert recorder.failure is None and recorder.frames_lost == 0
     speech_start = start_heard[0] + 0.5

@@ -190,7 +190,7 @@ def make_workspace(folder: Path) -> Path:
     only.
     """
     folder.mkdir(parents=True, exist_ok=True)
-    for name in ("characters", "utterances", "tests", ".tools"):
+    for name in ("characters", "utterances", "scenarios", "tests", ".tools"):
         if (REPO_ROOT / name).exists():
             (folder / name).symlink_to(REPO_ROOT / name, target_is_directory=True)
     shutil.copytree(REPO_ROOT / "docs", folder / "docs")

@@ -35,6 +35,12 @@ NOT_RUN: dict[str, str] = {
     "woz-app": "starts the desk (tests/gui/test_desk_window.py)",
     "woz-app desk --framing full --participant-screen 1": "starts the desk (tests/gui)",
     "woz-app --character tests/data/vrm/vrm1/basic_armature_vrm1.vrm": "starts the desk",
+    # The living character's devices: tests/gui/test_living_desk.py (simulated tracker, a bad
+    # spec), tests/devices (OSC and LSL over loopback, calibration files, the microphone).
+    "woz-app desk --tracker osc:9000 --microphone off": "starts the desk (tests/gui)",
+    "woz-app desk --tracker simulated": "starts the desk (tests/gui/test_living_desk.py)",
+    "woz-app desk --tracker osc:9000 --calibration tracker.toml": "starts the desk",
+    "woz-app desk --tracker lsl:type=Mocap --microphone 2 --record-mic": "starts the desk",
     # scripts/dev: .ci/run runs `scripts/dev setup` and `scripts/dev test` on a clean clone,
     # and `scripts/dev test` runs lint (ruff check, ruff format --check, mypy, lint-imports)
     # and pytest, so these are exercised on every CI run.

@@ -35,14 +35,18 @@ def _sections(text: str) -> list[tuple[str, str]]:
     return out
 
 
-def _generated_lines(page: Path) -> range:
-    """The lines of the tag reference generated into the page (empty if it has none)."""
-    from woz_app.motion.xmlfile.docgen import BEGIN, END
+def _generated_lines(page: Path) -> set[int]:
+    """The lines of the tag references generated into the page (empty if it has none)."""
+    from woz_app.behaviour import tags as behaviour_tags
+    from woz_app.motion.xmlfile import docgen
 
     text = page.read_text(encoding="utf-8")
-    if BEGIN not in text:
-        return range(0)
-    return range(text[: text.index(BEGIN)].count("\n") + 1, text[: text.index(END)].count("\n") + 2)
+    lines: set[int] = set()
+    for begin, end in ((docgen.BEGIN, docgen.END), (behaviour_tags.BEGIN, behaviour_tags.END)):
+        if begin in text:
+            first = text[: text.index(begin)].count("\n") + 1
+            lines.update(range(first, text[: text.index(end)].count("\n") + 2))
+    return lines
 
 
 def _code(text: str) -> str:
@@ -78,7 +82,8 @@ def test_behaviour_files_in_the_prose_are_complete_and_load(page: Path) -> None:
     generated = _generated_lines(page)
     for block in blocks(page):
         if block.lang != "xml" or block.line in generated:
-            continue  # the generated tag reference: tests/motion/test_xml_docs.py loads those
+            continue  # generated references: tests/motion/test_xml_docs.py and
+            # tests/behaviour/test_tags.py load those
         assert block.text.lstrip().startswith("<Behaviour"), (
             f"{block.where}: write a complete <Behaviour> file, so that it can be loaded"
         )
@@ -154,7 +159,7 @@ def test_the_command_check_sees_planned_commands() -> None:
     planned = [body for heading, body in _sections(text) if "planned" in heading.lower()]
     assert planned
     named = {m.group(1) for m in _WOZ_COMMAND.finditer(_code(planned[0]))}
-    assert "simulate" in named
+    assert "replay" in named
 
 
 def test_every_command_is_described_in_the_readme() -> None:

@@ -751,7 +751,7 @@ def xml_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
     gaze = TagSpec(
         "Gaze",
         "motion",
-        "behaviour",
+        "automatic",
         "The gaze behaviour: the character looks at the participant (`target`, by default the "
         "`participant.position` input) and now and then away, with Eyes Alive saccades; the "
         "share of time in mutual gaze is `mutual_share_listening` while it listens and "

@@ -612,7 +612,7 @@ def xml_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
     spec = TagSpec(
         "Posture",
         "motion",
-        "behaviour",
+        "automatic",
         "Shifts between a neutral stance and the posture clips it contains (each held at "
         "`hold_fraction` of its length, cross-faded over `blend_s`): "
         "`delay_min_s`–`delay_max_s` (default 1–4 s) after a participant posture shift "

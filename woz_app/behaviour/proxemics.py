@@ -779,7 +779,7 @@ def xml_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
     spec = TagSpec(
         "Proxemics",
         "motion",
-        "behaviour",
+        "automatic",
         "Keeps the distance to the participant in the band `target_distance ± tolerance` "
         "(default 1.2 ± 0.25 m, Hall's personal/social boundary) and turns to face them when "
         "the bearing error exceeds `turn_threshold_deg`, by playing whole step and turn clips "

@@ -96,7 +96,10 @@ def load_samples(
         raise InputFileError(f"{path}: not a readable WAV, FLAC or Ogg file ({reason})") from exc
     if decoded.shape[0] == 0:
         raise InputFileError(f"{path}: no audio frames could be decoded")
-    return _to_int16(decoded, str(path)), int(rate)
+    try:
+        return _to_int16(decoded, str(path)), int(rate)
+    except ValueError as exc:  # NaN or infinite samples in a float file
+        raise InputFileError(str(exc)) from exc
 
 
 def _check_header(

@@ -57,7 +57,8 @@ class MicRecorder:
     frames_written
         Frames the file holds so far (silence for dropped input included).
     frames_lost
-        Frames not written: the queue was full, or the recording had failed.
+        Frames not written: the queue was full, or the recording had failed (the block
+        whose write failed counts as lost, though part of it may have reached the file).
     failure
         Why the recording stopped early (one line), or ``None``.
     """

@@ -6,43 +6,55 @@ decides, frame by frame, whether the participant speaks:
 
 ::
 
-    block ──▶ level (block RMS, dBFS)                                  ──▶ MicReading.level_db
-      └──▶ frames of frame_s ──▶ frame level ──▶ noise floor (percentile tracker)
-                    │                 └────────────┐
-                    └──▶ webrtcvad.is_speech ──▶ voiced = VAD and level ≥ floor + margin
-                                                        │                ──▶ MicReading.voice
-                                                        ▼
+    block ──▶ high-pass 60 Hz ──▶ level (block RMS, dBFS)             ──▶ MicReading.level_db
+                   └──▶ frames of frame_s ──▶ frame level ──▶ noise floor (percentile tracker)
+                              │                    └─────────────┐
+                              └──▶ webrtcvad.is_speech ──▶ voiced = VAD and level ≥ floor + margin
+                                                                 │       ──▶ MicReading.voice
+                                                                 ▼
                                    hysteresis: onset after min_speech_s of voice,
-                                   offset after hangover_s of silence ──▶ MicReading.speaking
+                                   offset after hangover_s without it ──▶ MicReading.speaking
                                                                       ──▶ SpeakingChange
 
-- **VAD** (webrtcvad, aggressiveness 0–3): frames go to it at the microphone's rate when that
-  is one of 8, 16, 32 or 48 kHz; any other rate is low-passed (a 48-tap FIR, carried across
-  frames) and linearly interpolated to 16 kHz (8 kHz below 16 kHz).
+- **High-pass**: a 2nd-order Butterworth at 60 Hz removes DC offset and rumble first, so the
+  levels (and the floor) measure sound, not a converter's offset.
+- **VAD** (webrtcvad, aggressiveness 0–3, default 3): every frame goes to it, at the
+  microphone's rate when that is one of 8, 16, 32 or 48 kHz; any other rate is low-passed (a
+  48-tap FIR, carried across frames) and linearly interpolated to 16 kHz (8 kHz below 16 kHz).
 - **Noise floor**: a percentile tracker of the frames' RMS levels in dB.  Each frame moves the
   floor up by ``floor_rise_db_per_s · frame_s`` when the frame is louder and down by
   ``(1 − q)/q`` times that when it is quieter, which settles at the ``q``-th quantile of the
-  recent levels (``q = floor_percentile / 100``): slow to rise under speech, fast to fall when
-  the room gets quieter.  It starts at the first frame's level.
+  recent levels (``q = floor_percentile / 100``; defaults 10 %, up 6 dB/s, down 54 dB/s): slow
+  to rise under speech, fast to fall when the room gets quieter.  It starts at the first
+  frame's level.
 - **Level gate**: a frame counts as voiced only if the VAD says so *and* it is at least
-  ``margin_db`` above the floor and above ``min_level_db``, so that steady noise the VAD
-  mistakes for voice (fans, hum) does not open the detector.
+  ``margin_db`` (3 dB) above the floor and above ``min_level_db``, so that steady noise the VAD
+  mistakes for voice (fans, hum, pink noise) does not open the detector.
 - **Hysteresis** (:class:`SpeakingHysteresis`): speaking starts when voiced frames add up to
   ``min_speech_s`` with no unvoiced gap longer than ``max_onset_gap_s`` between them, and ends
-  after ``hangover_s`` without a voiced frame; pauses shorter than the hangover do not split an
-  utterance.  The defaults follow peers.md §7(c): a VAD hangover of about 500 ms (the energy
-  VAD of minutes-core; Vivox's 2000 ms is too slow for backchannels), and the backchannel
-  timing around it — a listener's nod comes after a low-pitch region of ≥ 110 ms late in an
-  utterance (Ward & Tsukahara 2000) and turn gaps are about 200 ms (Stivers et al. 2009) — so
-  the onset needs 200 ms of voice (shorter clicks and coughs are ignored) and the 500 ms
-  hangover bridges the pauses inside an utterance without hiding the end of a turn for long.
+  after ``hangover_s`` without voice, where voice while speaking must last ``min_resume_s``
+  (20 ms) to count; pauses shorter than the hangover do not split an utterance.  The defaults
+  follow peers.md §7(c) ("VAD hangover" and the backchannel timing): a hangover of 500 ms, as
+  the energy VAD of minutes-core (Vivox's 2000 ms default is too slow for backchannels), and
+  an onset of 200 ms of voice — a backchannel cue is a ≥ 110 ms low-pitch region late in an
+  utterance with about 700 ms of speech before it (Ward & Tsukahara 2000) and turn gaps are
+  about 200 ms (Stivers et al. 2009), so a listener (the nodding character) needs to know
+  within a fraction of a second that speech started and, 500 ms after it stopped, that the
+  turn may be over; clicks and coughs shorter than 200 ms never start an utterance.
+
+Measured on synthesized sentences (espeak-ng, festival) in white and pink noise at 20 and
+10 dB SNR (tests/devices/test_speech_detector.py): onsets 0–0.4 s after the true start
+(0.4 s where a sentence's first syllable is shorter than ``min_speech_s``), offsets within
+0.1 s of the true end, no onset in noise alone.  A sudden step up of the noise level (10 dB)
+opens the detector for up to about two seconds while the floor rises.
 
 Times: each frame's end time is the block's end time minus the samples of the block after the
 frame; durations inside the hysteresis are counted in frames, so jitter in the block times
-moves the reported times but never the decisions.  A change is reported with ``t``, when the
-voice started (the start of the first voiced frame) or stopped (the end of the last voiced
-frame), and ``confirmed_t``, the end of the frame that decided it (onset: ``min_speech_s``
-later at the earliest; offset: ``hangover_s`` later).
+moves the reported times but never the decisions, and the way a stream is cut into blocks
+does not matter.  A change is reported with ``t``, when the voice started (the start of the
+first voiced frame) or stopped (the end of the last voice that counted), and ``confirmed_t``,
+the end of the frame that decided it (onset: ``min_speech_s`` later at the earliest; offset:
+exactly ``hangover_s`` later).
 
 The detector reads no clock and starts no thread: the microphone's worker thread owns it.
 """
@@ -56,7 +68,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 import webrtcvad
-from scipy.signal import butter, firwin, lfilter, sosfilt
+from scipy.signal import butter, firwin, lfilter
 
 from woz_app.control.input_samples import MicReading
 
@@ -344,7 +356,7 @@ class _Framer:
         self._resample = rate_hz != vad_rate_hz
         if self._resample:
             self._taps = firwin(_FIR_TAPS, 0.45 * vad_rate_hz, fs=rate_hz)
-            self._zi = np.zeros(_FIR_TAPS - 1)
+            self._history = np.zeros(self.n + _FIR_TAPS - 1)  # the last taps − 1, then a frame
             # the VAD frame's samples sit at fixed fractional positions of the native frame
             pos = np.arange(self.vad_n) * (self.n / self.vad_n)
             self._index = np.floor(pos).astype(np.intp)
@@ -353,7 +365,7 @@ class _Framer:
     def reset(self) -> None:
         self.filled = 0
         if self._resample:
-            self._zi[:] = 0.0
+            self._history[:] = 0.0
 
     def push(self, block: FloatSamples) -> list[tuple[FloatSamples, int]]:
         """Return the frames completed by ``block`` and, per frame, the samples after it."""
@@ -374,7 +386,10 @@ class _Framer:
         """Return ``frame`` as the bytes of an int16 VAD frame at the VAD's rate."""
         y = frame
         if self._resample:
-            filtered, self._zi = lfilter(self._taps, 1.0, frame, zi=self._zi)
+            h = self._history
+            h[: _FIR_TAPS - 1] = h[self.n :]  # carry the previous frame's tail
+            h[_FIR_TAPS - 1 :] = frame
+            filtered = np.convolve(h, self._taps, mode="valid")  # n outputs, FIR state kept
             nxt = np.append(filtered[1:], filtered[-1])
             y = filtered[self._index] * (1.0 - self._frac) + nxt[self._index] * self._frac
         return np.clip(np.rint(y), -32768, 32767).astype(np.int16).tobytes()
@@ -425,8 +440,10 @@ class SpeechDetector:
         self.vad_rate_hz = _vad_rate(self.sample_rate_hz)
         self.frame_s = self.frame_ms / 1000.0
         self._framer = _Framer(self.sample_rate_hz, self.frame_ms, self.vad_rate_hz)
-        self._hp = butter(2, HIGH_PASS_HZ, btype="highpass", fs=self.sample_rate_hz, output="sos")
-        self._hp_zi = np.zeros((self._hp.shape[0], 2))
+        # (b, a) rather than second-order sections: one biquad is well conditioned in float64,
+        # and lfilter costs a third of sosfilt per call
+        self._hp_b, self._hp_a = butter(2, HIGH_PASS_HZ, btype="highpass", fs=self.sample_rate_hz)
+        self._hp_zi = np.zeros(2)
         self._vad = webrtcvad.Vad(s.aggressiveness)
         self._floor = NoiseFloor(s.floor_percentile, s.floor_rise_db_per_s, self.frame_s)
         self._hysteresis = SpeakingHysteresis(
@@ -487,7 +504,9 @@ class SpeechDetector:
             x = x[:, 0]
         if x.dtype != np.int16 or x.ndim != 1 or x.size == 0:
             raise ValueError(f"speech detector: needs mono int16 samples, got {x.dtype} {x.shape}")
-        filtered, self._hp_zi = sosfilt(self._hp, x.astype(np.float64), zi=self._hp_zi)
+        filtered, self._hp_zi = lfilter(
+            self._hp_b, self._hp_a, x.astype(np.float64), zi=self._hp_zi
+        )
         self.level_db = level_db(filtered)
         changes: list[SpeakingChange] = []
         frames = self._framer.push(filtered)

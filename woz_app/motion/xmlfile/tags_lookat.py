@@ -62,7 +62,7 @@ LOOKAT = TagSpec(
     "Built-in gaze: the eyes (`leftEye`/`rightEye`, or the `lookLeft/Right/Up/Down` "
     'expressions with `mode="expression"`) and the head chain turn towards `target`, a point '
     "(x y z metres) in scene space, usually an input such as `$participant_head` (fed with "
-    "`behaviour.feed`; a tracker feeding it is planned).  The head "
+    "`behaviour.feed`; the behaviour package's `<Gaze>` drives it from the tracker).  The head "
     "takes `head_share` of the turn and whatever lies beyond the eye limits; the eyes lead "
     "(`eye_time`) and the head follows (`head_time`).  The target is moved into the "
     "character's frame with `root_position` and `heading` (feed `$character_root` and "
