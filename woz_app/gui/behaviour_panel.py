@@ -23,10 +23,12 @@ from typing import Protocol
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import (
     QAbstractSpinBox,
+    QBoxLayout,
     QCheckBox,
     QDoubleSpinBox,
     QFormLayout,
     QGroupBox,
+    QHBoxLayout,
     QLabel,
     QScrollArea,
     QVBoxLayout,
@@ -96,6 +98,9 @@ class BehaviourPanel(QWidget):
     now
         The desk clock, for the time an edit takes effect and is logged (``None``: the
         runtime's own choice, its latest frame).
+    horizontal
+        Lay the behaviours' groups side by side (for a wide, low dock) instead of one above
+        the other.
     """
 
     error_shown = Signal(str)
@@ -105,9 +110,12 @@ class BehaviourPanel(QWidget):
         runtime: ParameterRuntime,
         now: Callable[[], float] | None = None,
         parent: QWidget | None = None,
+        *,
+        horizontal: bool = False,
     ) -> None:
         super().__init__(parent)
         self._runtime = runtime
+        self.horizontal = horizontal
         self._now = now
         self.switches: dict[str, QCheckBox] = {}
         """The ``<behaviour>.enabled`` check boxes by parameter name."""
@@ -121,12 +129,15 @@ class BehaviourPanel(QWidget):
         self.error_label.setWordWrap(True)
         self.error_label.setStyleSheet("color: #e06060;")
         self._area = QWidget()
-        self._area_layout = QVBoxLayout(self._area)
+        self._area_layout: QBoxLayout = (
+            QHBoxLayout(self._area) if horizontal else QVBoxLayout(self._area)
+        )
         self._area_layout.setContentsMargins(0, 0, 0, 0)
         self._area_layout.setSpacing(4)
         scroll = QScrollArea()
         scroll.setWidgetResizable(True)
-        scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+        if not horizontal:
+            scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
         scroll.setWidget(self._area)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(4, 4, 4, 4)
@@ -159,7 +170,10 @@ class BehaviourPanel(QWidget):
                 form.setVerticalSpacing(2)
                 forms[parameter.behaviour] = form
                 self.groups[parameter.behaviour] = box
-                self._area_layout.addWidget(box)
+                if self.horizontal:
+                    self._area_layout.addWidget(box, 0, Qt.AlignmentFlag.AlignTop)
+                else:
+                    self._area_layout.addWidget(box)
             if parameter.spec.name == ENABLED:
                 form.insertRow(0, self._switch(parameter))
             else:

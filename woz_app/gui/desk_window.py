@@ -137,7 +137,7 @@ class DeskWindow(QMainWindow):
                 shown.connect(self._on_panel_error)
         for dock in (*raised, messages_dock):
             dock.raise_()
-        self.resizeDocks([messages_dock], [130], Qt.Orientation.Vertical)
+        self.resizeDocks([messages_dock], [190 if docks else 130], Qt.Orientation.Vertical)
 
         self.frame_label = QLabel("– fps")
         self.session_label = QLabel("No session")

@@ -90,7 +90,7 @@ def build_living_docks(
     taken = {**reserved, SPEAKS_KEY: "participant speaks"}
     return [
         LivingDock("Floor", FloorPanel(living), right),
-        LivingDock("Behaviours", BehaviourPanel(runtime, now), bottom),
+        LivingDock("Behaviours", BehaviourPanel(runtime, now, horizontal=True), bottom),
         LivingDock("Inputs", InputPanel(living.sources, living.last_reading), bottom),
         LivingDock("Events", EventPanel(runtime, taken, now), bottom),
     ]
