@@ -345,13 +345,19 @@ def build_desk(
     from woz_app.behaviour.automatic import DecisionLog
     from woz_app.control import idle_motion
     from woz_app.control.character_motion import load_character_behaviour
+    from woz_app.gui.desk_utterances import utterance_setup
 
+    clips = desk_clips(character, messages.append)
     decisions = DecisionLog()
     loaded = load_character_behaviour(
-        behaviour, character, messages.append, decisions, options.seed
+        behaviour,
+        character,
+        messages.append,
+        decisions,
+        options.seed,
+        utterances=utterance_setup(character, clips),
     )
     motion = loaded.main if loaded is not None else idle_motion()
-    clips = desk_clips(character, messages.append)
     from woz_app.render.framing import STAND_IN, heights_of
 
     heights = heights_of(character) if character is not None else STAND_IN
@@ -393,7 +399,7 @@ def build_desk(
         audio_device=options.audio_device,
         on_panic=lambda: player.stop(),
     )
-    layer = ClipLayer(utterances.layer, clips=clips.values())
+    layer = ClipLayer(utterances.motion, clips=clips.values())
     player = ClipPlayer(layer, clips, controller.log_gesture)
     loop = FrameLoop(layer, animation_clock.now, controller, options.rate_hz)
     loop.tick_hooks.append(utterances.controller.tick)

@@ -10,11 +10,14 @@ missing JACK server fails these tests; elsewhere they skip.
 from __future__ import annotations
 
 import itertools
+import json
 import math
 import os
 import re
 import shutil
 import subprocess
+import sys
+import textwrap
 import threading
 import time
 from pathlib import Path
@@ -33,6 +36,7 @@ from tests.devices.speech_corpus import (
     programme,
     sentence,
 )
+from tests.paths import REPO_ROOT
 from woz_app.control.input_samples import MicReading
 from woz_app.devices.errors import DeviceError, DeviceOpenError
 from woz_app.devices.file_microphone import FileMicrophone
@@ -410,3 +414,75 @@ def test_the_jack_microphone_detects_speech_played_into_it(jack_input: int, tmp_
     lead = int(np.flatnonzero(np.abs(speech) > 1e-3)[0])
     # PortAudio scales floats to int16 by 32767, not 32768: a few LSB near full level
     np.testing.assert_allclose(heard[: speech.size - lead], speech[lead:], atol=4 / 32768)
+
+
+_LOSS_CHILD = textwrap.dedent(
+    """
+    import json, os, signal, sys, time
+    from woz_app.devices.microphone import Microphone
+
+    mic = Microphone(None, now=time.monotonic)
+    mic.start()
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and mic.health().accepted < 50:
+        time.sleep(0.01)
+    before = mic.health().accepted
+    os.kill(int(os.environ["WOZ_TEST_JACKD_PID"]), signal.SIGTERM)
+    while time.monotonic() < deadline and not mic.lost:
+        time.sleep(0.01)
+    health = mic.health()
+    mic.stop()  # must return: the lost stream is abandoned, not closed
+    print(json.dumps({
+        "before": before, "lost": mic.lost, "error": health.error,
+        "running_after": mic.health().running,
+    }))
+    sys.stdout.flush()
+    """
+)
+
+
+@pytest.mark.audio
+def test_losing_the_jack_server_is_reported_and_survived(tmp_path: Path) -> None:
+    # A private JACK server (fixed name, see tests/audio/test_jack.py) that the child kills.
+    if shutil.which("jackd") is None:
+        message = f"{JACK_REASON}: jackd is not installed"
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
+    name = "woz-mic-loss"
+    env = {**os.environ, "JACK_DEFAULT_SERVER": name, "JACK_NO_START_SERVER": "1"}
+    server = subprocess.Popen(
+        ["jackd", "--no-realtime", "-n", name, "-d", "dummy", "-r", "48000", "-p", "256"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+    )
+    try:
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline:
+            probe = subprocess.run(["jack_lsp"], capture_output=True, env=env, timeout=10)
+            if probe.returncode == 0:
+                break
+            time.sleep(0.1)
+        else:
+            pytest.fail(f"{JACK_REASON}: a private jackd did not come up")
+        child = subprocess.run(
+            [sys.executable, "-c", _LOSS_CHILD],
+            capture_output=True,
+            text=True,
+            timeout=60,  # the child must also exit: PortAudio's clean-up would hang it
+            cwd=REPO_ROOT,
+            env={**env, "WOZ_TEST_JACKD_PID": str(server.pid)},
+        )
+    finally:
+        server.terminate()
+        try:
+            server.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait(timeout=10)
+    assert child.returncode == 0, child.stderr
+    result = json.loads(child.stdout.strip().splitlines()[-1])
+    assert result["before"] >= 50
+    assert result["lost"] and not result["running_after"]
+    assert "input stream stopped" in result["error"]

@@ -37,7 +37,7 @@ def _sections(text: str) -> list[tuple[str, str]]:
 
 def _generated_lines(page: Path) -> set[int]:
     """The lines of the tag references generated into the page (empty if it has none)."""
-    from woz_app.behaviour import tags as behaviour_tags
+    from woz_app.behaviour import docgen as behaviour_tags
     from woz_app.motion.xmlfile import docgen
 
     text = page.read_text(encoding="utf-8")

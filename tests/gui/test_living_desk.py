@@ -63,6 +63,11 @@ def test_the_desk_docks_the_living_panels(living_desk):
     ):
         assert name in names
     assert {"nod_yes", "shake_no"} <= set(runtime.events)
+    # Ada's file holds its own <Utterances> layer: the desk plays utterances through it
+    from woz_app.behaviour.utterance_tag import find_utterance_layer
+
+    assert find_utterance_layer(desk.loop.motion) is desk.utterances.layer
+    assert desk.utterances.motion is not desk.utterances.layer
 
 
 def test_dragging_the_participant_close_makes_the_character_step_back(living_desk, qtbot):

@@ -1,7 +1,9 @@
 """The behaviour package's elements of the XML language: the automatic behaviours.
 
-:func:`behaviour_tags` returns ``<Blink>``, ``<Smile>``, ``<Gaze>``, ``<Proxemics>``,
-``<Posture>`` and ``<Nod>`` as :class:`~woz_app.motion.xmlfile.schema.TagSpec` entries for
+:func:`behaviour_tags` returns ``<Utterances>`` (the utterance layer in the tree,
+:mod:`~woz_app.behaviour.utterance_tag`), ``<Blink>``, ``<Smile>``, ``<Gaze>``,
+``<Proxemics>``, ``<Posture>`` and ``<Nod>`` as
+:class:`~woz_app.motion.xmlfile.schema.TagSpec` entries for
 :func:`woz_app.motion.parse_behaviour` / :func:`~woz_app.motion.load_behaviour` (``tags=``).
 Every behaviour built from them records its decisions in the one :class:`DecisionLog` given,
 which the runtime drains into the session log.
@@ -16,39 +18,38 @@ which the runtime drains into the session log.
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Mapping
 from pathlib import Path
 
-from woz_app.behaviour import blink, gaze, nod, posture, proxemics, smile
+from woz_app.behaviour import blink, gaze, nod, posture, proxemics, smile, utterance_tag
 from woz_app.behaviour.automatic import DecisionLog
+from woz_app.behaviour.utterance_tag import UtteranceSetup
 from woz_app.motion import Behaviour, ClipLoader, ClipLoaders
 from woz_app.motion import load_behaviour as _load_behaviour
 from woz_app.motion import parse_behaviour as _parse_behaviour
-from woz_app.motion.xmlfile.docgen import render_tags, splice_generated
 from woz_app.motion.xmlfile.schema import TagSpec
 
 __all__ = [
     "AUTOMATIC_CATEGORY",
-    "BEGIN",
-    "END",
     "behaviour_tags",
     "load_behaviour",
     "parse_behaviour",
-    "render_behaviour_reference",
-    "update_file",
 ]
 
 AUTOMATIC_CATEGORY = ("automatic", "Automatic behaviours")
 """The documentation category of the behaviour package's tags (key, title)."""
 
-BEGIN = "<!-- BEGIN GENERATED BEHAVIOUR TAGS (python -m woz_app.behaviour.tags FILE) -->"
-END = "<!-- END GENERATED BEHAVIOUR TAGS -->"
 
+def behaviour_tags(
+    decisions: DecisionLog, utterances: UtteranceSetup | None = None
+) -> tuple[TagSpec, ...]:
+    """Return the behaviour package's tags, recording decisions into ``decisions``.
 
-def behaviour_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
-    """Return the automatic behaviours' tags, recording decisions into ``decisions``."""
+    ``utterances``: the character's mouth, expressions and clips for ``<Utterances>``
+    (``None``: a layer without a mouth, enough to validate a file).
+    """
     return (
+        *utterance_tag.xml_tags(utterances),
         *blink.xml_tags(decisions),
         *smile.xml_tags(decisions),
         *gaze.xml_tags(decisions),
@@ -64,6 +65,7 @@ def load_behaviour(
     *,
     decisions: DecisionLog | None = None,
     loaders: ClipLoaders | Mapping[str, ClipLoader] | None = None,
+    utterances: UtteranceSetup | None = None,
 ) -> Behaviour:
     """Load a behaviour file with the automatic behaviours in the language.
 
@@ -77,7 +79,7 @@ def load_behaviour(
         For an unreadable or invalid file (the message names the file, line and element).
     """
     log = decisions if decisions is not None else DecisionLog()
-    return _load_behaviour(path, seed, loaders=loaders, tags=behaviour_tags(log))
+    return _load_behaviour(path, seed, loaders=loaders, tags=behaviour_tags(log, utterances))
 
 
 def parse_behaviour(
@@ -88,6 +90,7 @@ def parse_behaviour(
     decisions: DecisionLog | None = None,
     loaders: ClipLoaders | Mapping[str, ClipLoader] | None = None,
     file: str | None = None,
+    utterances: UtteranceSetup | None = None,
 ) -> Behaviour:
     """Parse behaviour XML with the automatic behaviours in the language.
 
@@ -96,20 +99,5 @@ def parse_behaviour(
     """
     log = decisions if decisions is not None else DecisionLog()
     return _parse_behaviour(
-        text, base_dir, seed, file=file, loaders=loaders, tags=behaviour_tags(log)
+        text, base_dir, seed, file=file, loaders=loaders, tags=behaviour_tags(log, utterances)
     )
-
-
-def render_behaviour_reference() -> str:
-    """Return the Markdown reference of the automatic behaviours' tags (between the markers)."""
-    return render_tags(behaviour_tags(DecisionLog()), (AUTOMATIC_CATEGORY,), BEGIN, END)
-
-
-def update_file(path: Path) -> bool:
-    """Rewrite the generated part of ``path``; return whether it changed."""
-    return splice_generated(path, BEGIN, END, render_behaviour_reference())
-
-
-if __name__ == "__main__":
-    for name in sys.argv[1:]:
-        update_file(Path(name))

@@ -35,6 +35,7 @@ if TYPE_CHECKING:
     from woz_app.character.model import Character
     from woz_app.control import UtteranceCue
     from woz_app.control.simulate import TagsFor
+    from woz_app.motion.xmlfile.schema import TagSpec
 
 __all__ = [
     "AUDIO_BLOCK",
@@ -210,8 +211,8 @@ def simulate(
     scenario = load_scenario(options.scenario)  # before anything slow: bad input fails fast
 
     from woz_app.audio import AudioEngine, NullBackend
-    from woz_app.behaviour import VisemeMap
     from woz_app.behaviour.automatic import DecisionLog
+    from woz_app.behaviour.utterance_tag import UtteranceSetup
     from woz_app.character.clip_files import character_clips_all
     from woz_app.control.character_motion import behaviour_path
     from woz_app.control.simulate import (
@@ -231,18 +232,23 @@ def simulate(
     character = _load_character(character_path)
     folder = character_path if character_path.is_dir() else None
     behaviour_file = options.behaviour or behaviour_path(character, folder)
+    clips, clip_problems = character_clips_all(character)
+    morphs = tuple(character.morph_names)
+    table = character.settings.get("visemes")
+    setup = UtteranceSetup.of(table if isinstance(table, dict) else None, morphs, clips.values())
+    visemes = setup.visemes
     decisions = DecisionLog()
+
+    def desk_tags(log: DecisionLog) -> tuple[TagSpec, ...]:
+        return simulation_tags(log, setup)
+
     behaviour = (
         load_simulated_behaviour(
-            behaviour_file, character, decisions, options.seed, tags or simulation_tags
+            behaviour_file, character, decisions, options.seed, tags or desk_tags
         )
         if behaviour_file is not None
         else None
     )
-    clips, clip_problems = character_clips_all(character)
-    morphs = tuple(character.morph_names)
-    table = character.settings.get("visemes")
-    visemes = VisemeMap.for_character(table if isinstance(table, dict) else None, morphs)
     library = options.utterances if options.utterances is not None else default_library()
     cues: list[UtteranceCue] = []
     if library is not None:

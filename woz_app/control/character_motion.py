@@ -17,6 +17,7 @@ from pathlib import Path
 
 from woz_app.behaviour.automatic import DecisionLog
 from woz_app.behaviour.tags import behaviour_tags
+from woz_app.behaviour.utterance_tag import UtteranceSetup
 from woz_app.character.clip_files import clip_loaders
 from woz_app.character.model import Character
 from woz_app.control.idle import idle_motion
@@ -61,6 +62,7 @@ def load_character_behaviour(
     report: Callable[[str], object],
     decisions: DecisionLog,
     seed: int | None = None,
+    utterances: UtteranceSetup | None = None,
 ) -> Behaviour | None:
     """Load the behaviour file with the automatic behaviours' tags, or return ``None``.
 
@@ -76,6 +78,9 @@ def load_character_behaviour(
         Where the behaviours' decisions are recorded.
     seed
         Overrides the file's seed.
+    utterances
+        The character's mouth, expressions and clips, for an ``<Utterances>`` layer in the
+        file (``None``: a layer without a mouth).
     """
     if behaviour is None:
         return None
@@ -84,7 +89,7 @@ def load_character_behaviour(
             behaviour,
             seed,
             loaders=behaviour_loaders(character),
-            tags=behaviour_tags(decisions),
+            tags=behaviour_tags(decisions, utterances),
         )
     except (WozError, OSError, ValueError) as exc:
         report(f"The behaviour {behaviour} cannot be loaded ({exc}); the idle motion runs.")

@@ -37,6 +37,7 @@ from typing import Final, Protocol
 from woz_app.behaviour import UtteranceLayer, VisemeMap
 from woz_app.behaviour.automatic import DecisionLog
 from woz_app.behaviour.tags import behaviour_tags
+from woz_app.behaviour.utterance_tag import UtteranceSetup, find_utterance_layer
 from woz_app.character.model import Character
 from woz_app.control.audio_port import AudioPort
 from woz_app.control.character_motion import behaviour_loaders
@@ -87,9 +88,15 @@ TagsFor = Callable[[DecisionLog], Sequence[TagSpec]]
 """Makes the behaviour package's XML tags, their decisions going to the given log."""
 
 
-def simulation_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
-    """Return the automatic behaviours' XML tags (``<Blink>``, ``<Gaze>`` …) for ``decisions``."""
-    return behaviour_tags(decisions)
+def simulation_tags(
+    decisions: DecisionLog, utterances: UtteranceSetup | None = None
+) -> tuple[TagSpec, ...]:
+    """Return the behaviour package's XML tags (``<Blink>``, ``<Gaze>`` …) for ``decisions``.
+
+    ``utterances``: the character's mouth, expressions and clips for an ``<Utterances>``
+    layer in the file.
+    """
+    return behaviour_tags(decisions, utterances)
 
 
 def default_posture_detector() -> ShiftDetector:
@@ -223,13 +230,18 @@ class Simulation:
         clip_map = dict(clips or {})
         morph_list = list(morphs)
         main = behaviour.main if behaviour is not None else idle_motion()
-        self.layer = UtteranceLayer(
-            main,
-            visemes if visemes is not None else VisemeMap.for_morphs(morph_list),
-            morphs=morph_list,
-            clips=clip_map.values(),
-        )
-        self.motion = ClipLayer(self.layer, clips=clip_map.values())
+        found = find_utterance_layer(main)
+        if found is not None:  # the behaviour holds its own <Utterances> layer
+            self.layer, top = found, main
+        else:
+            self.layer = UtteranceLayer(
+                main,
+                visemes if visemes is not None else VisemeMap.for_morphs(morph_list),
+                morphs=morph_list,
+                clips=clip_map.values(),
+            )
+            top = self.layer
+        self.motion = ClipLayer(top, clips=clip_map.values())
         self._session: Session | None = None
         self._t = 0.0
         self._pending_warnings: list[str] = []

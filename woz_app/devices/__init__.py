@@ -38,29 +38,42 @@ from woz_app.devices.errors import (
     DeviceOpenError,
     TrackerSpecError,
 )
+from woz_app.devices.file_microphone import FileMicrophone
 from woz_app.devices.lsl_tracker import LslTracker
 from woz_app.devices.message_layout import MessageLayout
+from woz_app.devices.mic_recorder import MicRecorder
+from woz_app.devices.mic_source import MicSource
+from woz_app.devices.microphone import Microphone, input_devices
 from woz_app.devices.open_tracker import TRACKER_SPECS, open_tracker
 from woz_app.devices.osc_tracker import OscTracker
 from woz_app.devices.replay_tracker import ReplayTracker, TrackerFileError
+from woz_app.devices.speech_detector import DetectorSettings, SpeakingChange, SpeechDetector
 from woz_app.devices.tracker_source import DropReason, SampleGate, TrackerSource
 
 __all__ = [
     "TRACKER_SPECS",
     "Calibration",
     "CalibrationError",
+    "DetectorSettings",
     "DeviceError",
     "DeviceOpenError",
     "DraggedTracker",
     "DropReason",
+    "FileMicrophone",
     "LslTracker",
     "MessageLayout",
+    "MicRecorder",
+    "MicSource",
+    "Microphone",
     "OscTracker",
     "ReplayTracker",
     "SampleGate",
     "ScriptedPath",
+    "SpeakingChange",
+    "SpeechDetector",
     "TrackerFileError",
     "TrackerSource",
     "TrackerSpecError",
+    "input_devices",
     "open_tracker",
 ]

@@ -13,11 +13,14 @@ BlockRing` (about 2 s of audio) and stamps it: no locks, no logging, no allocati
 slice views, nothing that can raise out of it.  The stamp is the desk clock when the callback
 runs, less how long ago the block's last sample was captured (``time.currentTime −
 time.inputBufferAdcTime − frames/rate`` when the host reports it, between 0 and 0.5 s;
-otherwise nothing is subtracted).  The stream is mono 16-bit (PortAudio converts; a
-multi-channel device gives its first channel) at the device's default rate unless told.
+otherwise nothing is subtracted), kept strictly increasing.  The stream is mono 16-bit
+(PortAudio converts; a multi-channel device gives its first channel) at the device's default
+rate unless told.  A block the worker has no room for is dropped and counted; a recording
+gets silence in its place, so ``mic.wav`` keeps the timeline.
 
 Device choice: ``device`` is a PortAudio index, a part of a device's name (as sounddevice
-matches it: case-insensitive, every word must appear), or ``None`` for the default input.
+matches it: case-insensitive; several matches are an error), or ``None`` for the default
+input.
 :func:`input_devices` lists them for the desk.  A missing device, a device without inputs or
 a missing PortAudio library raise :class:`~woz_app.devices.errors.DeviceOpenError`.
 
@@ -33,6 +36,7 @@ initialises PortAudio.
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -161,6 +165,7 @@ class Microphone(MicSource):
         self._stream: Any = None
         self._device_overflows = 0  # written by the callback only
         self._callback_errors = 0  # written by the callback only
+        self._last_stamp = -math.inf  # written by the callback only
         self._abandoned = False
         self._lost = threading.Event()
         self._capture_lag_s = 0.0
@@ -180,6 +185,7 @@ class Microphone(MicSource):
         self._ring = BlockRing(self._ring.capacity_frames)
         self._device_overflows = 0
         self._callback_errors = 0
+        self._last_stamp = -math.inf
         self._lost.clear()
         try:
             stream = sd.InputStream(
@@ -252,6 +258,9 @@ class Microphone(MicSource):
                 lag = time.currentTime - adc - frames / self.sample_rate_hz
                 if 0.0 <= lag <= _MAX_CAPTURE_LAG_S:
                     t_end -= lag
+            if t_end <= self._last_stamp:  # keep the stamps increasing through lag jitter
+                t_end = self._last_stamp + 1e-6
+            self._last_stamp = t_end
             if status.input_overflow:
                 self._device_overflows += 1
             self._ring.write(indata[:, 0], t_end)

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from woz_app.behaviour import Library, UtteranceLayer, VisemeMap
+from woz_app.behaviour import Library, UtteranceLayer
+from woz_app.behaviour.utterance_tag import UtteranceSetup, find_utterance_layer
 from woz_app.control import DeskController, Level, UtteranceController
 from woz_app.errors import WozError
 from woz_app.gui.audio_output import EngineOutput
@@ -36,7 +37,7 @@ if TYPE_CHECKING:
     from woz_app.character.model import Character
     from woz_app.speech import Synthesizer
 
-__all__ = ["DeskUtterances", "build_desk_utterances", "synthesizer_for"]
+__all__ = ["DeskUtterances", "build_desk_utterances", "synthesizer_for", "utterance_setup"]
 
 
 def synthesizer_for(kind: str | None) -> Callable[[], Synthesizer] | None:
@@ -58,9 +59,14 @@ def synthesizer_for(kind: str | None) -> Callable[[], Synthesizer] | None:
 
 @dataclass(slots=True)
 class DeskUtterances:
-    """What :func:`build_desk_utterances` made (closed with :meth:`close`)."""
+    """What :func:`build_desk_utterances` made (closed with :meth:`close`).
+
+    ``motion`` is the tree with the utterance layer in it: the behaviour itself when its file
+    holds an ``<Utterances>`` layer, else ``layer`` over the behaviour.
+    """
 
     layer: UtteranceLayer
+    motion: Motion
     controller: UtteranceController
     engine: AudioEngine
     speech: SpeechWorker | None
@@ -127,10 +133,13 @@ def build_desk_utterances(
         from woz_app.audio import open_engine
 
         engine = open_engine(audio_device, now=now)
-    morphs = tuple(character.morph_names) if character is not None else ()
-    table = character.settings.get("visemes") if character is not None else None
-    visemes = VisemeMap.for_character(table if isinstance(table, dict) else None, morphs)
-    layer = UtteranceLayer(base, visemes, morphs=morphs, clips=clips.values())
+    found = find_utterance_layer(base)
+    if found is not None:
+        layer, motion = found, base
+    else:
+        setup = utterance_setup(character, clips)
+        layer = UtteranceLayer(base, setup.visemes, morphs=setup.morphs, clips=setup.clips)
+        motion = layer
     worker: SpeechWorker | None = None
     if speech:
         if synthesizer is None:
@@ -167,4 +176,11 @@ def build_desk_utterances(
                     f"their buttons to see why): {', '.join(c.id for c in disabled[:5])}"
                     + (" …" if len(disabled) > 5 else "")
                 )
-    return DeskUtterances(layer, controller, engine, worker, loaded)
+    return DeskUtterances(layer, motion, controller, engine, worker, loaded)
+
+
+def utterance_setup(character: Character | None, clips: Mapping[str, ClipData]) -> UtteranceSetup:
+    """Return what an utterance layer must know of ``character``: mouth, expressions, clips."""
+    morphs = tuple(character.morph_names) if character is not None else ()
+    table = character.settings.get("visemes") if character is not None else None
+    return UtteranceSetup.of(table if isinstance(table, dict) else None, morphs, clips.values())
