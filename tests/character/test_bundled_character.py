@@ -680,7 +680,7 @@ def test_steps_and_turns_end_on_a_new_footprint(name, moved, turned):
 
 
 def test_behaviour_file_idles_and_blinks():
-    from woz_app.motion import load_behaviour
+    from woz_app.behaviour import load_behaviour
 
     behaviour = load_behaviour(ADA / "behaviour.xml", seed=3)
     main = behaviour.main

@@ -17,8 +17,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.motion.xml_samples import CATALOGUE
+from woz_app.behaviour import parse_behaviour  # the language with the automatic behaviours
 from woz_app.limits import Limits, use_limits
-from woz_app.motion import BehaviourError, ClipLoaders, parse_behaviour
+from woz_app.motion import BehaviourError, ClipLoaders
 
 REPO = Path(__file__).resolve().parents[2]
 ADA = REPO / "characters" / "ada"

@@ -270,7 +270,7 @@ def test_text_without_a_folder_is_confined_to_the_current_directory(
 
 
 def test_the_bundled_character_behaviour_loads_its_own_clips() -> None:
-    from woz_app.motion import load_behaviour
+    from woz_app.behaviour import load_behaviour
 
     path = Path(__file__).resolve().parents[2] / "characters" / "ada" / "behaviour.xml"
     assert "main" in load_behaviour(path)

@@ -96,20 +96,19 @@ from typing import Any, ClassVar, Final
 import numpy as np
 
 from woz_app.behaviour.automatic import (
-    ENABLED,
     AutomaticBehaviour,
     Decision,
     DecisionLog,
-    ParameterError,
     ParameterSpec,
 )
+from woz_app.behaviour.tag_parameters import parameter_attrs, parameter_values
 from woz_app.motion.base import Motion, align_layouts
 from woz_app.motion.errors import MotionError
 from woz_app.motion.ops import smoothstep
 from woz_app.motion.pose import ChannelLayout, Pose
 from woz_app.motion.xmlfile.build import Builder
 from woz_app.motion.xmlfile.schema import Attr, Children, Node, SpecError, TagSpec
-from woz_app.motion.xmlfile.values import BOOL, NAMES, NONNEG, NUMBER, POSITIVE
+from woz_app.motion.xmlfile.values import NAMES, NONNEG, POSITIVE
 
 __all__ = ["DOUBLE_GAP_S", "KEYWORD_RANGES", "Blink", "xml_tags"]
 
@@ -377,34 +376,8 @@ class Blink(AutomaticBehaviour):
 _SHAPE_ATTRS: Final = ("close_s", "hold_s", "open_s")
 
 
-def _parameter_attrs(specs: Sequence[ParameterSpec]) -> tuple[Attr, ...]:
-    """One number attribute per live parameter, then ``enabled`` (same names, defaults)."""
-    attrs = tuple(
-        Attr(
-            s.name, NUMBER, f"{s.doc} ({s.minimum:g}–{s.maximum:g}; live)", s.default, units=s.units
-        )
-        for s in specs
-    )
-    return (*attrs, Attr(ENABLED, BOOL, "whether the behaviour starts switched on", default=True))
-
-
-def _parameter_values(node: Node, specs: Sequence[ParameterSpec]) -> dict[str, float]:
-    """Return the parameters the element gives, range-checked (SpecError names a bad one)."""
-    out: dict[str, float] = {}
-    label = node.name or node.tag.lower()
-    for spec in specs:
-        if spec.name in node.values:
-            try:
-                out[spec.name] = spec.check(float(node.values[spec.name]), label)
-            except ParameterError as exc:
-                raise SpecError(str(exc), spec.name) from None
-    if ENABLED in node.values:
-        out[ENABLED] = 1.0 if node.values[ENABLED] else 0.0
-    return out
-
-
 def _check(node: Node) -> None:
-    _parameter_values(node, Blink.parameter_specs)
+    parameter_values(node, Blink.parameter_specs)
     if node.children:
         for attr in _SHAPE_ATTRS:
             if node.has(attr):
@@ -419,7 +392,7 @@ def _build(b: Builder, node: Node, decisions: DecisionLog) -> Motion:
     children = b.children(node)
     morphs = node.get("morphs")
     return Blink(
-        _parameter_values(node, Blink.parameter_specs),
+        parameter_values(node, Blink.parameter_specs),
         morphs=("blink",) if morphs is None else tuple(morphs),
         clip=children[0] if children else None,
         close_s=float(node.get("close_s")),
@@ -456,7 +429,7 @@ def xml_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
             "parameters are live (`blink.rate_per_min` on the desk).  Live: time only moves "
             "forward.",
             attrs=(
-                *_parameter_attrs(Blink.parameter_specs),
+                *parameter_attrs(Blink.parameter_specs),
                 Attr(
                     "morphs",
                     NAMES,

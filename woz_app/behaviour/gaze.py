@@ -88,6 +88,7 @@ from woz_app.behaviour.saccades import (
     mutual_probability,
     saccade_duration_s,
 )
+from woz_app.behaviour.tag_parameters import parameter_attrs, parameter_values
 from woz_app.motion import Motion, MotionError, Pose
 from woz_app.motion.lookat import HEAD_CHAIN_SHARES, LookAt, yaw_pitch_quat
 from woz_app.motion.pose import ChannelLayout
@@ -694,7 +695,10 @@ def _builder(decisions: DecisionLog) -> Any:
             present=_input(b, node, "present", PARTICIPANT_PRESENT, 0.0),
             root_position=_input(b, node, "root_position", CHARACTER_ROOT, np.zeros(3)),
             heading=_input(b, node, "heading", CHARACTER_HEADING, 0.0),
-            values={s.name: float(node.get(s.name)) for s in _PARAMETERS},
+            values={
+                **{s.name: float(node.get(s.name)) for s in Gaze.parameter_specs},
+                **parameter_values(node, ()),
+            },
             decisions=decisions,
             eye_height=float(node.get("eye_height")),
             eye_position=None if eye_position is None else np.asarray(eye_position),
@@ -713,14 +717,10 @@ def _builder(decisions: DecisionLog) -> Any:
     return build
 
 
-def _parameter_attr(spec: ParameterSpec) -> Attr:
-    return Attr(spec.name, NUMBER, f"{spec.doc} ({spec.minimum:g}..{spec.maximum:g})", spec.default)
-
-
 def xml_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
     """Return the ``<Gaze>`` tag; its behaviours record their decisions in ``decisions``."""
     attrs = (
-        *(_parameter_attr(s) for s in _PARAMETERS),
+        *parameter_attrs(Gaze.parameter_specs),
         Attr("target", VEC3, "the participant's head (default $participant.position)",
              signal=True, units="m"),
         Attr("speaking", NUMBER, "1 while the character speaks (default $character.speaking)",

@@ -88,13 +88,12 @@ import numpy as np
 
 from woz_app.behaviour.automatic import (
     CHARACTER_SPEAKING,
-    ENABLED,
     PARTICIPANT_SPEAKING,
     AutomaticBehaviour,
     DecisionLog,
-    ParameterError,
     ParameterSpec,
 )
+from woz_app.behaviour.tag_parameters import parameter_attrs, parameter_values
 from woz_app.motion import quat
 from woz_app.motion.base import Motion, align_layouts
 from woz_app.motion.errors import MotionError
@@ -104,7 +103,7 @@ from woz_app.motion.pose import ChannelLayout, Pose
 from woz_app.motion.signals import Const, Signal, SignalLike, as_signal
 from woz_app.motion.xmlfile.build import Builder
 from woz_app.motion.xmlfile.schema import Attr, Children, Node, SpecError, TagSpec
-from woz_app.motion.xmlfile.values import BOOL, NAMES, NONNEG, NUMBER, POSITIVE
+from woz_app.motion.xmlfile.values import NAMES, NONNEG, NUMBER, POSITIVE
 
 __all__ = ["DAMPING", "KEYWORD_RANGES", "Nod", "nod_shape", "xml_tags"]
 
@@ -401,34 +400,8 @@ def _range(name: str) -> str:
     return f"{low:g}–{high:g}"
 
 
-def _parameter_attrs(specs: Sequence[ParameterSpec]) -> tuple[Attr, ...]:
-    """One number attribute per live parameter, then ``enabled`` (same names, defaults)."""
-    attrs = tuple(
-        Attr(
-            s.name, NUMBER, f"{s.doc} ({s.minimum:g}–{s.maximum:g}; live)", s.default, units=s.units
-        )
-        for s in specs
-    )
-    return (*attrs, Attr(ENABLED, BOOL, "whether the behaviour starts switched on", default=True))
-
-
-def _parameter_values(node: Node, specs: Sequence[ParameterSpec]) -> dict[str, float]:
-    """Return the parameters the element gives, range-checked (SpecError names a bad one)."""
-    out: dict[str, float] = {}
-    label = node.name or node.tag.lower()
-    for spec in specs:
-        if spec.name in node.values:
-            try:
-                out[spec.name] = spec.check(float(node.values[spec.name]), label)
-            except ParameterError as exc:
-                raise SpecError(str(exc), spec.name) from None
-    if ENABLED in node.values:
-        out[ENABLED] = 1.0 if node.values[ENABLED] else 0.0
-    return out
-
-
 def _check(node: Node) -> None:
-    _parameter_values(node, Nod.parameter_specs)
+    parameter_values(node, Nod.parameter_specs)
     if node.children and node.has("duration_s"):
         raise SpecError("the nod clip gives the length: leave out duration_s", "duration_s")
     for attr, (low, high) in KEYWORD_RANGES.items():
@@ -452,7 +425,7 @@ def _build(b: Builder, node: Node, decisions: DecisionLog) -> Motion:
     children = b.children(node)
     joints = node.get("joints")
     return Nod(
-        _parameter_values(node, Nod.parameter_specs),
+        parameter_values(node, Nod.parameter_specs),
         participant_speaking=_speaking(b, node, "participant_speaking", PARTICIPANT_SPEAKING),
         character_speaking=_speaking(b, node, "character_speaking", CHARACTER_SPEAKING),
         clip=children[0] if children else None,
@@ -488,7 +461,7 @@ def xml_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
             "event; the parameters are live (`nod.probability` on the desk).  Live: time only "
             "moves forward.",
             attrs=(
-                *_parameter_attrs(Nod.parameter_specs),
+                *parameter_attrs(Nod.parameter_specs),
                 Attr(
                     "participant_speaking",
                     NUMBER,

@@ -114,13 +114,12 @@ import numpy.typing as npt
 
 from woz_app.behaviour.automatic import (
     CHARACTER_HEADING,
-    ENABLED_SPEC,
     PARTICIPANT_POSTURE_SHIFT,
     AutomaticBehaviour,
     DecisionLog,
-    ParameterError,
     ParameterSpec,
 )
+from woz_app.behaviour.tag_parameters import parameter_attrs, parameter_values
 from woz_app.motion import Motion, MotionError, Pose, quat
 from woz_app.motion.base import align_layouts
 from woz_app.motion.pose import BoolArray, ChannelLayout, FloatArray
@@ -528,17 +527,7 @@ class Posture(AutomaticBehaviour):
 # ---------------------------------------------------------------------- XML
 
 _POSTURE_ATTRS: Final = (
-    Attr("enabled", NUMBER, "1 = on, 0 = off (live parameter)", default=1.0),
-    *(
-        Attr(
-            s.name,
-            NUMBER,
-            f"{s.doc} ({s.minimum:g}–{s.maximum:g}; live parameter)",
-            default=s.default,
-            units=s.units,
-        )
-        for s in Posture.parameter_specs
-    ),
+    *parameter_attrs(Posture.parameter_specs),
     Attr(
         "shifts",
         NUMBER,
@@ -558,18 +547,6 @@ _POSTURE_ATTRS: Final = (
 )
 
 
-def _parameter_values(node: Node, specs: Sequence[ParameterSpec]) -> dict[str, float]:
-    """Return the live parameters the element gives, each checked against its range."""
-    out: dict[str, float] = {}
-    for spec in (ENABLED_SPEC, *specs):
-        if spec.name in node.values:
-            try:
-                out[spec.name] = spec.check(float(node.values[spec.name]))
-            except ParameterError as exc:
-                raise SpecError(str(exc), spec.name) from None
-    return out
-
-
 def xml_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
     """Return the ``<Posture>`` tag, whose behaviours record into ``decisions``."""
 
@@ -585,7 +562,7 @@ def xml_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
             if key in postures or key == NEUTRAL:
                 raise SpecError(f"the posture name {key!r} is taken", "posture", child)
             postures[str(key)] = motion
-        values = _parameter_values(node, Posture.parameter_specs)
+        values = parameter_values(node, Posture.parameter_specs)
         shifts: Any = (
             b.signal_like(node, "shifts")
             if node.has("shifts")

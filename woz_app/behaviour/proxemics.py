@@ -142,14 +142,13 @@ import numpy.typing as npt
 
 from woz_app.behaviour.automatic import (
     ENABLED,
-    ENABLED_SPEC,
     PARTICIPANT_POSITION,
     PARTICIPANT_PRESENT,
     AutomaticBehaviour,
     DecisionLog,
-    ParameterError,
     ParameterSpec,
 )
+from woz_app.behaviour.tag_parameters import parameter_attrs, parameter_values
 from woz_app.motion import Motion, MotionError, Pose, quat
 from woz_app.motion.base import align_layouts
 from woz_app.motion.ops import smoothstep
@@ -653,28 +652,10 @@ def _vector_signal(value: SignalLike | npt.ArrayLike) -> Signal:
 
 
 # ---------------------------------------------------------------------- XML
-def _param_attrs(specs: Sequence[ParameterSpec]) -> tuple[Attr, ...]:
-    return tuple(
-        Attr(
-            s.name,
-            NUMBER,
-            f"{s.doc} ({s.minimum:g}–{s.maximum:g}; live parameter)",
-            default=s.default,
-            units=s.units,
-        )
-        for s in specs
-    )
-
-
 _ROLE = enum_kind(ROLES)
 
 _PROXEMICS_ATTRS: Final = (
-    *_param_attrs(
-        (
-            ParameterSpec("enabled", "1 = on, 0 = off", 0.0, 1.0, 1.0),
-            *Proxemics.parameter_specs,
-        )
-    ),
+    *parameter_attrs(Proxemics.parameter_specs),
     Attr(
         "participant",
         VEC3,
@@ -729,24 +710,12 @@ def _roles(b: Builder, node: Node, motions: list[Motion]) -> dict[str, Motion]:
     return out
 
 
-def _parameter_values(node: Node, specs: Sequence[ParameterSpec]) -> dict[str, float]:
-    """Return the live parameters the element gives, each checked against its range."""
-    out: dict[str, float] = {}
-    for spec in (ENABLED_SPEC, *specs):
-        if spec.name in node.values:
-            try:
-                out[spec.name] = spec.check(float(node.values[spec.name]))
-            except ParameterError as exc:
-                raise SpecError(str(exc), spec.name) from None
-    return out
-
-
 def xml_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
     """Return the ``<Proxemics>`` tag, whose behaviours record into ``decisions``."""
 
     def build(b: Builder, node: Node) -> Motion:
         clips = _roles(b, node, b.children(node))
-        values = _parameter_values(node, Proxemics.parameter_specs)
+        values = parameter_values(node, Proxemics.parameter_specs)
         participant: Any = (
             b.signal_like(node, "participant")
             if node.has("participant")

@@ -72,9 +72,9 @@ from woz_app.behaviour.automatic import (
     ENABLED,
     AutomaticBehaviour,
     DecisionLog,
-    ParameterError,
     ParameterSpec,
 )
+from woz_app.behaviour.tag_parameters import parameter_attrs, parameter_values
 from woz_app.motion.base import Motion
 from woz_app.motion.errors import MotionError
 from woz_app.motion.ops import smoothstep
@@ -289,34 +289,8 @@ class Smile(AutomaticBehaviour):
 
 
 # ---------------------------------------------------------------------- XML tag
-def _parameter_attrs(specs: Sequence[ParameterSpec]) -> tuple[Attr, ...]:
-    """One number attribute per live parameter, then ``enabled`` (same names, defaults)."""
-    attrs = tuple(
-        Attr(
-            s.name, NUMBER, f"{s.doc} ({s.minimum:g}–{s.maximum:g}; live)", s.default, units=s.units
-        )
-        for s in specs
-    )
-    return (*attrs, Attr(ENABLED, BOOL, "whether the behaviour starts switched on", default=True))
-
-
-def _parameter_values(node: Node, specs: Sequence[ParameterSpec]) -> dict[str, float]:
-    """Return the parameters the element gives, range-checked (SpecError names a bad one)."""
-    out: dict[str, float] = {}
-    label = node.name or node.tag.lower()
-    for spec in specs:
-        if spec.name in node.values:
-            try:
-                out[spec.name] = spec.check(float(node.values[spec.name]), label)
-            except ParameterError as exc:
-                raise SpecError(str(exc), spec.name) from None
-    if ENABLED in node.values:
-        out[ENABLED] = 1.0 if node.values[ENABLED] else 0.0
-    return out
-
-
 def _check(node: Node) -> None:
-    _parameter_values(node, Smile.parameter_specs)
+    parameter_values(node, Smile.parameter_specs)
     for attr, (low, high) in KEYWORD_RANGES.items():
         value = node.values.get(attr)
         if value is not None and not low <= float(value) <= high:
@@ -335,7 +309,7 @@ def _build(b: Builder, node: Node, decisions: DecisionLog) -> Motion:
             else b.input(CHARACTER_SPEAKING, 0.0)
         )
     return Smile(
-        _parameter_values(node, Smile.parameter_specs),
+        parameter_values(node, Smile.parameter_specs),
         morph=str(node.get("morph")),
         speaking=speaking,
         suppress_while_speaking=suppress,
@@ -367,7 +341,7 @@ def xml_tags(decisions: DecisionLog) -> tuple[TagSpec, ...]:
             "`smile` event; the parameters are live (`smile.rate_per_min` on the desk).  Live: "
             "time only moves forward.",
             attrs=(
-                *_parameter_attrs(Smile.parameter_specs),
+                *parameter_attrs(Smile.parameter_specs),
                 Attr("morph", NAME, "the smile expression", default="happy", channels="morphs"),
                 Attr(
                     "speaking",
