@@ -94,7 +94,9 @@ def test_play_changes_the_drawn_pose_stop_returns_and_the_gesture_is_logged(manu
     assert panel.stop_button.isEnabled() and panel.state_label.text() == "Playing wave"
     _advance(qtbot, desk, clock, WAVE_PEAK_S)
     assert _drawn_vs_behaviour(desk, clock, "rightLowerArm") > 45.0
-    assert _drawn_vs_behaviour(desk, clock, "head") < 1e-6  # the behaviour still owns the head
+    # the behaviour still owns the head; its gaze reads the character's root and heading,
+    # fed after each frame from the frame's pose, so a second sample differs by rounding
+    assert _drawn_vs_behaviour(desk, clock, "head") < 1e-3
 
     qtbot.mouseClick(panel.stop_button, Qt.MouseButton.LeftButton)
     _advance(qtbot, desk, clock, 0.6)
