@@ -368,22 +368,38 @@ class LivingCharacter:
         self.posture_shifts += 1
         self._emit("participant_posture_shift", {"count": self.posture_shifts}, Source.INPUT, t)
 
-    def add_mic_readings(self, readings: Iterable[MicReading]) -> None:
-        """Take microphone readings: ``mic.tsv`` rows, and the speaking state from each."""
+    def add_mic_readings(
+        self, readings: Iterable[MicReading], *, update_speaking: bool = True
+    ) -> None:
+        """Take microphone readings: ``mic.tsv`` rows, and the speaking state from each.
+
+        With ``update_speaking=False`` only the rows are written: the caller sets the state
+        with :meth:`set_participant_speaking` from the detector's changes, which carry the
+        time the voice really started or stopped.
+        """
         stream = self._streams.get(MIC_FILE)
         for r in readings:
             if stream is not None:
                 stream.write(
                     (self._session_t(r.t), r.level_db, r.voice, r.speaking, r.noise_floor_db)
                 )
-            self.set_participant_speaking(r.t, r.speaking)
+            if update_speaking:
+                self.set_participant_speaking(r.t, r.speaking)
 
-    def set_participant_speaking(self, t: float, speaking: bool) -> None:
-        """Set whether the participant speaks from desk time ``t``; a change is logged."""
+    def set_participant_speaking(
+        self, t: float, speaking: bool, *, delay_s: float | None = None
+    ) -> None:
+        """Set whether the participant speaks from desk time ``t``; a change is logged.
+
+        ``delay_s``: how long after ``t`` the detector knew (logged as ``delay_s``).
+        """
         speaking = bool(speaking)
         if speaking != self.participant_speaking:
             self.participant_speaking = speaking
-            self._emit("participant_speaking", {"speaking": speaking}, Source.INPUT, t)
+            fields: dict[str, JsonValue] = {"speaking": speaking}
+            if delay_s is not None and math.isfinite(delay_s):
+                fields["delay_s"] = round(max(0.0, delay_s), 4)
+            self._emit("participant_speaking", fields, Source.INPUT, t)
 
     def set_character_speaking(self, t: float, speaking: bool) -> None:
         """Set whether the character's own speech is heard (from desk time ``t``)."""

@@ -19,7 +19,6 @@ drains the behaviours' decisions into the log.  A session's start and stop start
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -64,6 +63,8 @@ class DeskLiving:
         Whether sessions record ``mic.wav``.
     simulated_speaking
         The wizard's "participant speaks" switch (OR-ed with the microphone's detector).
+    mic_speaking
+        The microphone detector's state after its last change.
     """
 
     runtime: LivingCharacter
@@ -73,6 +74,7 @@ class DeskLiving:
     character_speaking: Callable[[], bool]
     record_mic: bool = False
     simulated_speaking: bool = False
+    mic_speaking: bool = False
     head_height_m: float = DEFAULT_HEAD_HEIGHT_M
 
     # ------------------------------------------------------------------ frame
@@ -81,13 +83,16 @@ class DeskLiving:
         runtime = self.runtime
         if self.tracker is not None:
             runtime.add_tracker_samples(self.tracker.drain())
-        readings = self.microphone.drain() if self.microphone is not None else []
-        if self.simulated_speaking:
-            readings = [dataclasses.replace(r, speaking=True) for r in readings]
-        runtime.add_mic_readings(readings)
-        if not readings:
-            mic = self.microphone.speaking if self.microphone is not None else False
-            runtime.set_participant_speaking(t, self.simulated_speaking or mic)
+        mic = self.microphone
+        if mic is not None:
+            runtime.add_mic_readings(mic.drain(), update_speaking=False)
+            for change in mic.drain_changes():  # logged when the voice started or stopped
+                self.mic_speaking = change.speaking
+                if not self.simulated_speaking:
+                    runtime.set_participant_speaking(
+                        change.t, change.speaking, delay_s=change.confirmed_t - change.t
+                    )
+        runtime.set_participant_speaking(t, self.simulated_speaking or self.mic_speaking)
         runtime.set_character_speaking(t, self.character_speaking())
         runtime.tick(t)
 
