@@ -212,7 +212,10 @@ def load_desk_character(
         return None, PrimitiveFigure
     try:
         if not path.exists():
-            raise FileNotFoundError(f"{path} does not exist")
+            raise FileNotFoundError(
+                f"{path} does not exist; start woz-app without --character for the bundled "
+                "character Ada"
+            )
         from woz_app.character.character_file import load_character
         from woz_app.render.character_mesh import CharacterMesh
         from woz_app.render.framing import heights_of

@@ -150,9 +150,12 @@ def test_own_clip_replays_the_file_animation_on_its_own_skeleton(rel: str) -> No
         local_expected, _ = animated_state(character, anim.name, t)
         got = skel.local_rotations(Pose.from_channels(rotations=rotations))
         checked = 0
+        bone_of = {node: bone for bone, node in skel.humanoid.items()}
         for node in rot_nodes:
-            name = skel.names[node]
+            name = bone_of.get(node, skel.names[node])  # humanoid nodes: channel named by bone
             assert name in clip.rotations
+            if name == "hips" and clip.root_rotation is not None:
+                continue  # its heading went to the root channel, which local rotations omit
             if name in rotations:
                 a = Rotation.from_quat(got[node])
                 b = Rotation.from_quat(local_expected.rotations[node])

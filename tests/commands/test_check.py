@@ -62,7 +62,9 @@ def test_directories(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     char = tmp_path / "alice"
     char.mkdir()
     (char / "character.toml").write_text("")
-    assert main(["check", str(char)]) == 0  # no behaviour.xml: nothing more to check yet
+    assert main(["check", str(char)]) == 1  # character.toml is checked: it needs a model
+    assert "character.toml: model: required" in capsys.readouterr().err
+    (char / "character.toml").unlink()  # a folder with only a behaviour.xml
     (char / "behaviour.xml").write_text(DESIGN_EXAMPLE)
     assert main(["check", str(char)]) == 0
     assert "OK " in capsys.readouterr().out

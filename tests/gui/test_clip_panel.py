@@ -193,7 +193,8 @@ def test_the_desk_shows_a_test_data_model_and_lists_its_own_clips(manual_desk, q
     qtbot.mouseClick(panel.play_button, Qt.MouseButton.LeftButton)
     _advance(qtbot, desk, clock, 0.6)
     drawn = desk.window.view.pose
-    assert drawn is not None and "torso_joint_2" in drawn.joints  # the file's own joints
+    # the file's own joints: torso_joint_2 drives "spine", as the rig's shape shows it to be
+    assert drawn is not None and "spine" in drawn.joints
 
 
 def test_a_bare_vrm_runs_the_idle_motion_with_an_empty_clip_list(manual_desk, qtbot, testdata):

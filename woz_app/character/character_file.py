@@ -7,6 +7,8 @@ Schema (paths are relative to the folder holding ``character.toml``)::
     behaviour = "behaviour.xml"     # optional: the character's behaviour file
     facing = "+z"                   # optional: "+z" (default) or "-z" for a plain glTF model
                                     #   that faces −Z (VRM 0.x is turned automatically)
+    scale = 0.01                    # optional: the model's units → metres (a positive number;
+                                    #   e.g. 0.01 for a model authored in centimetres)
 
     [humanoid]                      # optional: VRM bone = "joint/node name"; replaces the
     hips = "mixamorig:Hips"         #   mapping guessed from names (VRM files have their own)
@@ -26,7 +28,13 @@ Schema (paths are relative to the folder holding ``character.toml``)::
 Everything read is kept in ``Character.settings`` with paths resolved to absolute paths:
 ``settings["behaviour"]: Path | None``, ``settings["visemes"]: dict[str, dict[str, float]]``,
 ``settings["gaze"]: dict[str, str]``, ``settings["clips"]: dict[str, str]``,
-``settings["character_dir"]: Path``.  Errors name the file and key.
+``settings["character_dir"]: Path``, ``settings["scale"]: float`` (only when given).  Errors
+name the file and key; an unknown key is refused with the nearest known one as a suggestion
+(``unknown key 'behavior' (did you mean 'behaviour'?)``).
+
+A motion file (BVH, woz clip JSON; VRMA too as ``model``, while a bare ``.vrma`` loads as a
+skeleton for ``inspect``) given as the character is refused with a message saying how to play it
+through ``[clips]`` (:func:`check_not_a_motion`); the desk and ``render`` refuse a ``.vrma``.
 
 Hostile files (:mod:`woz_app.limits`): the file is read as UTF-8 (or UTF-16/32 with a BOM) of at
 most ``max_text_mb``, nested at most ``max_toml_depth`` deep; every key's type is checked;
@@ -37,6 +45,7 @@ A viseme mapped to a morph the model does not have is a warning in ``Character.w
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from collections.abc import Callable, Mapping
@@ -50,16 +59,34 @@ from woz_app.character.errors import CharacterError, CharacterFileError
 from woz_app.character.gltf import load_model
 from woz_app.character.model import Character
 from woz_app.character.skeleton import Skeleton
+from woz_app.character.units import apply_units
 from woz_app.errors import InputFileError, InputLimitError, OutsideFolderError
 from woz_app.limits import Limits, current_limits
 from woz_app.motion.names import HUMANOID_BONES, VISEMES
 from woz_app.safe_files import confine, parse_toml, read_text
 
-__all__ = ["CHARACTER_FILE", "load_character", "read_character_file"]
+__all__ = [
+    "CHARACTER_FILE",
+    "KEYS",
+    "check_character_path",
+    "check_not_a_motion",
+    "load_character",
+    "read_character_file",
+    "unknown_key_message",
+]
 
 CHARACTER_FILE = "character.toml"
 _MODEL_SUFFIXES = (".glb", ".gltf", ".vrm")
-_KEYS = {"name", "model", "behaviour", "facing", "humanoid", "visemes", "gaze", "clips"}
+KEYS = frozenset(
+    {"name", "model", "behaviour", "facing", "scale", "humanoid", "visemes", "gaze", "clips"}
+)
+"""The top-level keys ``character.toml`` may hold."""
+_MOTION_KINDS = (
+    (".bvh", "a BVH file"),
+    (".clip.json", "a woz clip file"),
+    (".vrma", "a VRMA file"),
+)
+"""File name endings of motions (clips), and what to call them in messages."""
 _GAZE_ROLES = ("head", "left_eye", "right_eye")
 _MAX_VISEME_WEIGHT = 10.0
 """Viseme → morph weights lie in ``[-10, 10]`` (usually 0 to 1)."""
@@ -116,13 +143,15 @@ def read_character_file(path: Path, *, limits: Limits | None = None) -> dict[str
             raise fail(key, f"must be a table, not {describe(value)}")
         return value
 
-    unknown = sorted(set(data) - _KEYS)
+    unknown = sorted(set(data) - KEYS)
     if unknown:
-        raise fail(unknown[0][:80], f"unknown key (known: {', '.join(sorted(_KEYS))})")
+        raise CharacterError(f"{path}: {unknown_key_message(unknown[0])}")
     model = data.get("model")
     if not isinstance(model, str) or not model:
         raise fail("model", "required: the model file (.glb, .gltf or .vrm)")
     out: dict[str, Any] = {"character_dir": base, "model": inside("model", model)}
+    if "scale" in data:
+        out["scale"] = _scale(data["scale"], fail)
     if "name" in data and not isinstance(data["name"], str):
         raise fail("name", "must be a string")
     out["name"] = data.get("name")
@@ -160,6 +189,71 @@ def read_character_file(path: Path, *, limits: Limits | None = None) -> dict[str
         files[name] = str(base / src)
     out["clips"] = files
     return out
+
+
+def unknown_key_message(key: str) -> str:
+    """Return ``unknown key 'KEY' (did you mean 'K'?)`` for a key not in :data:`KEYS`.
+
+    Without a close known key the message lists them all.  ``key`` is cut to 80 characters.
+    """
+    close = difflib.get_close_matches(key, sorted(KEYS), n=1)
+    hint = f"did you mean {close[0]!r}?" if close else f"known: {', '.join(sorted(KEYS))}"
+    return f"unknown key {key[:80]!r} ({hint})"
+
+
+def _scale(value: Any, fail: Callable[[str, str], CharacterError]) -> float:
+    """Return ``scale`` checked: a positive finite number (units → metres)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise fail(
+            "scale", f"must be a positive number (model units → metres), not {describe(value)}"
+        )
+    if not math.isfinite(value) or value <= 0:
+        raise fail(
+            "scale", f"{float(value):g} is not a positive finite number (model units → metres)"
+        )
+    return float(value)
+
+
+def check_not_a_motion(path: Path, *, vrma: bool = True) -> None:
+    """Refuse a motion file (BVH, woz clip JSON, VRMA) given as a character.
+
+    ``vrma=False`` lets a ``.vrma`` through: :func:`load_character` loads a bare VRMA file as a
+    model (its skeleton, no mesh), as ``woz-app inspect FILE.vrma`` does; the desk, ``render``
+    and a ``character.toml``'s ``model`` refuse it.
+
+    Raises
+    ------
+    CharacterError
+        ``path`` ends like a clip file; the message says how to play it with ``[clips]``.
+    """
+    name = path.name
+    lower = name.lower()
+    for suffix, kind in _MOTION_KINDS:
+        if not vrma and suffix == ".vrma":
+            continue
+        if lower.endswith(suffix) and len(name) > len(suffix):
+            clip = name[: -len(suffix)]
+            clip = clip if clip.isidentifier() else "clip"
+            raise CharacterError(
+                f"{str(path)[:300]}: {kind} is a motion (a clip), not a character; play it on "
+                f'a character with [clips] in character.toml, e.g. {clip} = "{name[:100]}" '
+                "(docs/characters.md)"
+            )
+
+
+def check_character_path(path: Path) -> None:
+    """Refuse, before anything is loaded, a character path that cannot be a character.
+
+    Raises
+    ------
+    CharacterFileError
+        Nothing exists at ``path`` (``PATH: no such character file or folder``).
+    CharacterError
+        ``path`` is a motion file (:func:`check_not_a_motion`).
+    """
+    if not path.exists():
+        raise CharacterFileError(f"{str(path)[:300]}: no such character file or folder")
+    check_not_a_motion(path)
 
 
 def _visemes(
@@ -212,8 +306,9 @@ def load_character(path: Path | str) -> Character:
     Raises
     ------
     WozError
-        :class:`CharacterError` and the errors of :func:`read_character_file` and
-        :func:`~woz_app.character.gltf.load_model`.
+        :class:`CharacterError` (also for a motion file given as the character or as
+        ``model``, a bare ``.vrma`` excepted: :func:`check_not_a_motion`) and the errors of
+        :func:`read_character_file` and :func:`~woz_app.character.gltf.load_model`.
     """
     p = Path(path)
     settings: dict[str, Any] = {}
@@ -231,6 +326,7 @@ def load_character(path: Path | str) -> Character:
     if toml is not None:
         settings = read_character_file(toml)
         model = settings["model"]
+    check_not_a_motion(model, vrma=toml is not None)  # a bare .vrma loads as a skeleton
     character = load_model(model)
     if not settings:
         return character
@@ -262,6 +358,7 @@ def load_character(path: Path | str) -> Character:
     if settings["name"]:
         character.name = settings["name"]
     character.settings = settings
+    apply_units(character)  # a `scale` key overrides the units detected from the model's size
     return character
 
 

@@ -38,6 +38,7 @@ from woz_app.character.model import (
 )
 from woz_app.character.quat import FloatArray, IntArray, decompose_matrix
 from woz_app.character.skeleton import Skeleton, node_depths
+from woz_app.character.units import apply_units
 from woz_app.errors import InputLimitError, WozError
 
 __all__ = ["load_model"]
@@ -122,7 +123,7 @@ def _load(doc: GltfDocument) -> Character:
     name = str(meta.get("name") or meta.get("title") or doc.path.stem)
     for w in warnings:
         _log.info("%s: %s", doc.path, w)
-    return Character(
+    character = Character(
         name=name,
         path=doc.path,
         format=fmt,
@@ -136,6 +137,9 @@ def _load(doc: GltfDocument) -> Character:
         meta=meta,
         warnings=warnings,
     )
+    if fmt == "vrma":  # a clip, metres by its specification: nothing to draw or frame
+        return character
+    return apply_units(character)
 
 
 # ---------------------------------------------------------------------- nodes

@@ -22,16 +22,47 @@ middle extras stay unmapped, as do extra neck joints (``Neck1``) and helper join
 (``LHipJoint``, ``*_End``, ``*Nub``).  A clip converter folds the rotation of an unmapped joint
 into its nearest mapped descendant, so nothing is lost.  If two joints claim one bone, the
 first in hierarchy order wins.
+
+Names the patterns above miss go through a **token** pass (:func:`name_tokens`,
+:func:`token_side`): a name is split at ``_ . - : |`` and spaces, at camelCase humps and at
+digits, lower-cased, and a side marker (``l``/``r``, ``left``/``right``, ``lf``/``rt``,
+``lft``/``rgt``) is taken from any token; rig prefixes (``jnt``, ``bone``, ``def``, ``bip01``
+…) and bare numbers are dropped and the rest is looked up in the same synonym tables
+(``jnt_upper_arm_L``, ``Rt_Fore_Arm``, ``arm-lower.r``).  A token match claims a bone only
+when it is still free and exactly one unused joint asks for it (``jnt_arm_L_01``,
+``jnt_arm_L_02`` both asking for ``leftUpperArm`` claim nothing); trunk tokens
+(``torso_joint_2``) fill spine/chest/upperChest by order only once the hips are known.
+
+:func:`match_humanoid` then fills the bones names did not find from the skeleton's shape
+(:mod:`woz_app.character.humanoid_structure`) and records how each bone was found
+(:class:`HumanoidMatch`: ``"vrm"`` from the file, ``"name"``, ``"structure"``).
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
+import numpy as np
+import numpy.typing as npt
+
+from woz_app.character.humanoid_structure import infer_structure
 from woz_app.motion.names import HUMANOID_BONES
 
-__all__ = ["guess_humanoid", "split_side"]
+if TYPE_CHECKING:
+    from woz_app.character.skeleton import Skeleton
+
+__all__ = [
+    "HumanoidMatch",
+    "complete_humanoid",
+    "guess_humanoid",
+    "match_humanoid",
+    "name_tokens",
+    "split_side",
+    "token_side",
+]
 
 _LOWER_BONES = {b.lower(): b for b in HUMANOID_BONES}
 
@@ -193,9 +224,195 @@ def guess_humanoid(
             out[bone] = name
     if necks:
         out.setdefault("neck", necks[0])
+    _token_pass(joint_names, out, limbs, biovision)
     if parents is not None:
         _drop_inconsistent(out, list(joint_names), list(parents))
     return {b: out[b] for b in HUMANOID_BONES if b in out}
+
+
+# ---------------------------------------------------------------------- tokens
+_TOKEN_SPLIT_RE = re.compile(r"[\s_.\-:|]+")
+_TOKEN_RE = re.compile(r"[A-Z]+(?=[A-Z][a-z])|[A-Z]?[a-z]+|[A-Z]+|\d+")
+_LEFT_TOKENS = frozenset({"l", "left", "lf", "lft"})
+_RIGHT_TOKENS = frozenset({"r", "right", "rt", "rgt"})
+_RIG_TOKENS = frozenset({
+    "j", "jnt", "joint", "jt", "bn", "bone", "b", "def", "org", "mch", "bip", "biped", "sk",
+    "rig", "mixamorig", "armature", "c", "m", "skel", "deform",
+})  # fmt: skip
+_HELPER_TOKENS = frozenset({
+    "end", "nub", "tip", "top", "site", "twist", "roll", "ik", "fk", "pole", "target", "ctrl",
+    "helper", "null", "socket", "attach", "prop", "weapon", "offset", "ref", "base",
+})  # fmt: skip
+_TRUNK_WORDS = frozenset({"spine", "chest", "upperchest", "torso", "abdomen", "waist", "back"})
+
+
+def name_tokens(name: str) -> list[str]:
+    """Split a joint name into lower-case tokens.
+
+    The namespace (anything up to the last ``:`` or ``|``) is dropped; the rest splits at
+    ``_ . - :`` and white space, at camelCase humps (``LThumb`` → ``l, thumb``) and between
+    letters and digits.
+
+    Examples
+    --------
+    >>> name_tokens("mixamorig:LeftUpLeg")
+    ['left', 'up', 'leg']
+    >>> name_tokens("jnt_arm_L_02")
+    ['jnt', 'arm', 'l', '02']
+    """
+    base = _NAMESPACE_RE.split(name)[-1]
+    return [t.lower() for piece in _TOKEN_SPLIT_RE.split(base) for t in _TOKEN_RE.findall(piece)]
+
+
+def token_side(tokens: Sequence[str]) -> tuple[str, list[str]]:
+    """Return (side, other tokens): the first side marker (any position) and the rest.
+
+    ``l``/``left``/``lf``/``lft`` give ``"left"``, ``r``/``right``/``rt``/``rgt``
+    ``"right"``; a fused first token (``leftarm``) is split; ``""`` when there is none.
+    """
+    rest = list(tokens)
+    for i, tok in enumerate(rest):
+        if tok in _LEFT_TOKENS or tok in _RIGHT_TOKENS:
+            del rest[i]
+            return ("left" if tok in _LEFT_TOKENS else "right"), rest
+    if rest:
+        for word in ("left", "right"):
+            if rest[0].startswith(word) and len(rest[0]) > len(word):
+                rest[0] = rest[0][len(word) :]
+                return word, rest
+    return "", rest
+
+
+def _token_bone(name: str, limbs: Mapping[str, str]) -> str | None:
+    """Return the bone (or ``"<trunk>"``/``"<neck>"``) a name's tokens ask for, or ``None``."""
+    tokens = name_tokens(name)
+    if any(t in _HELPER_TOKENS for t in tokens):
+        return None
+    side, rest = token_side(tokens)
+    words = [t for t in rest if not t.isdigit() and t not in _RIG_TOKENS]
+    digits = [t for t in rest if t.isdigit()]
+    part = "".join(words)
+    if not part:
+        return None
+    if side:
+        if part in limbs:
+            return side + limbs[part]
+        finger = _finger(part + (str(int(digits[-1])) if digits else ""))
+        if finger is not None:
+            return side + finger
+        return side + "Eye" if part == "eye" else None
+    if part in ("hips", "pelvis", "hip"):
+        return "hips"
+    if part in _TRUNK_WORDS:
+        return "<trunk>"
+    if part == "neck":
+        return "<neck>"
+    if part in ("head", "jaw"):
+        return part
+    return None
+
+
+def _token_pass(
+    joint_names: Sequence[str], out: dict[str, str], limbs: Mapping[str, str], biovision: bool
+) -> None:
+    """Claim free bones from token matches of unused joints (unique claims only)."""
+    used = set(out.values())
+    wants: dict[str, list[str]] = {}
+    for name in joint_names:
+        if name in used:
+            continue
+        bone = _token_bone(name, limbs)
+        if bone is not None and not (biovision and bone == "hips" and "hip" in name.lower()):
+            wants.setdefault(bone, []).append(name)
+    trunk = wants.pop("<trunk>", [])
+    necks = wants.pop("<neck>", [])
+    for bone, names in wants.items():
+        if bone not in out and len(names) == 1:
+            out[bone] = names[0]
+    free = [b for b in ("spine", "chest", "upperChest") if b not in out]
+    if trunk and len(free) == 3 and "hips" in out:  # else the first "torso" may be the hips
+        chosen = [*trunk[:2], trunk[-1]] if len(trunk) >= 3 else trunk
+        for bone, name in zip(free, chosen, strict=False):
+            out[bone] = name
+    if necks and "neck" not in out:
+        out["neck"] = necks[0]
+
+
+# ---------------------------------------------------------------------- with structure
+@dataclass(frozen=True)
+class HumanoidMatch:
+    """A humanoid mapping with how each bone was found.
+
+    Attributes
+    ----------
+    bones
+        VRM bone → joint name, in ``HUMANOID_BONES`` order.
+    methods
+        VRM bone → ``"vrm"`` (the file's own humanoid), ``"name"`` (joint name matching) or
+        ``"structure"`` (inferred from the hierarchy and rest positions).
+    """
+
+    bones: dict[str, str] = field(default_factory=dict)
+    methods: dict[str, str] = field(default_factory=dict)
+
+
+def match_humanoid(
+    joint_names: Sequence[str],
+    parents: Sequence[int] | None = None,
+    positions: npt.ArrayLike | None = None,
+    *,
+    known: Mapping[str, str] | None = None,
+    known_method: str = "name",
+) -> HumanoidMatch:
+    """Map joints onto VRM bones by name, then by structure for the bones still missing.
+
+    Parameters
+    ----------
+    joint_names
+        Joint names in hierarchy order (as for :func:`guess_humanoid`).
+    parents
+        Parent index per joint (``-1`` for roots); needed for the structural pass.
+    positions
+        ``(n, 3)`` rest positions, Y up, any unit; without them (or ``parents``) only names
+        are used.
+    known
+        A mapping already found (bone → joint name, e.g. the loader's name guess or a VRM
+        file's humanoid); when given, the name pass is skipped and these bones are kept as
+        they are, recorded with ``known_method``.
+    known_method
+        The method recorded for ``known`` bones (``"name"`` or ``"vrm"``).
+
+    Returns
+    -------
+    HumanoidMatch
+        Structural bones never replace a bone already found, nor reuse its joint.
+    """
+    names = list(joint_names)
+    if known is None:
+        found = guess_humanoid(names, parents)
+        known_method = "name"
+    else:
+        found = dict(known)
+    methods = dict.fromkeys(found, known_method)
+    pos = None if positions is None else np.asarray(positions, dtype=np.float64)
+    if (
+        parents is not None
+        and pos is not None
+        and pos.shape
+        == (len(names), 3)
+        == (
+            len(parents),
+            3,
+        )
+    ):
+        used = set(found.values())
+        for bone, joint in infer_structure(parents, pos).items():
+            if bone not in found and 0 <= joint < len(names) and names[joint] not in used:
+                found[bone] = names[joint]
+                methods[bone] = "structure"
+                used.add(names[joint])
+    order = [b for b in HUMANOID_BONES if b in found]
+    return HumanoidMatch({b: found[b] for b in order}, {b: methods[b] for b in order})
 
 
 def _finger(part: str) -> str | None:
@@ -269,3 +486,41 @@ def _mapped_ancestors(parents: list[int], mapped: set[int]) -> dict[int, frozens
             a = nearest[a]
         out[node] = frozenset(chain)
     return out
+
+
+def complete_humanoid(skeleton: Skeleton, file_format: str) -> dict[str, str]:
+    """Fill a loaded skeleton's missing humanoid bones from its shape; return the methods.
+
+    A VRM file's own humanoid (``file_format`` ``"vrm1"``, ``"vrm0"``, ``"vrma"``) is kept as
+    it is and every bone is reported as ``"vrm"``.  For a plain glTF (``"gltf"``) the bones
+    already in ``skeleton.humanoid`` (the loader's name guess) are ``"name"``, and the bones
+    :func:`~woz_app.character.humanoid_structure.infer_structure` finds among the skin joints
+    (every node when there is no skin) are added to ``skeleton.humanoid`` (mutated in place)
+    as ``"structure"``.  Rest positions are the character-space rest globals (Y up).
+
+    Returns
+    -------
+    dict
+        Bone → method for every bone of ``skeleton.humanoid`` afterwards.
+    """
+    if file_format != "gltf":
+        return {b: "vrm" for b in HUMANOID_BONES if b in skeleton.humanoid}
+    n = skeleton.n_nodes
+    pool = sorted(set(skeleton.joints)) if skeleton.joints else list(range(n))
+    in_pool = set(pool)
+    local = {node: i for i, node in enumerate(pool)}
+    sub_parents: list[int] = []
+    for node in pool:
+        p = int(skeleton.parents[node])
+        hops = 0
+        while p >= 0 and p not in in_pool and hops < n:
+            p = int(skeleton.parents[p])
+            hops += 1
+        sub_parents.append(local[p] if p in in_pool else -1)
+    names = [skeleton.names[i] for i in pool]
+    known = {b: skeleton.names[i] for b, i in skeleton.humanoid.items()}
+    positions = skeleton.rest_global[pool, :3, 3]
+    match = match_humanoid(names, sub_parents, positions, known=known)
+    for bone, joint in match.bones.items():
+        skeleton.humanoid.setdefault(bone, skeleton.index[joint])
+    return match.methods

@@ -8,9 +8,10 @@ Spaces and units
 ----------------
 Vertex data are as in the file (mesh space, metres).  Node transforms live in the
 :class:`~woz_app.character.skeleton.Skeleton`; its ``root_matrix`` turns the file's scene space
-into character space (+Y up, facing +Z; a 180° turn about +Y for VRM 0.x), so deformed vertices
-come out in character space.  ``Character.file_from_character`` undoes that turn, for outputs
-that must stay in the file's own scene space (``woz-app inspect`` bounds).
+into character space (+Y up, facing +Z; a 180° turn about +Y for VRM 0.x; metres, the file's
+unit factor of ``Character.units`` included), so deformed vertices come out in character
+space.  ``Character.file_from_character`` undoes that turn (not the unit), for outputs that must
+stay in the file's own scene orientation (``woz-app inspect`` bounds, in metres).
 
 Morph and expression names
 --------------------------
@@ -26,13 +27,16 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
 from woz_app.character.quat import FloatArray, IntArray
 from woz_app.character.skeleton import Skeleton
+
+if TYPE_CHECKING:
+    from woz_app.character.units import Units
 
 __all__ = [
     "Animation",
@@ -324,6 +328,14 @@ class Character:
         What was wrong but survivable (skipped primitives, unsupported features, bad binds).
     settings
         Extra per-character settings from ``character.toml`` (empty for a bare model file).
+    units
+        The file's length unit as baked into ``skeleton.root_matrix``
+        (:func:`woz_app.character.units.apply_units`), or ``None`` before it was decided.
+    humanoid_source
+        Humanoid bone → how it was found: ``"vrm"`` (the file's humanoid), ``"name"`` (joint
+        names) or ``"structure"`` (the hierarchy's shape).  Left empty, it is filled at
+        construction by :func:`~woz_app.character.humanoid.complete_humanoid`, which also adds
+        the structural bones of a plain glTF to ``skeleton.humanoid``.
     """
 
     name: str
@@ -339,6 +351,14 @@ class Character:
     meta: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     settings: dict[str, Any] = field(default_factory=dict)
+    units: Units | None = None
+    humanoid_source: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.humanoid_source:
+            from woz_app.character.humanoid import complete_humanoid
+
+            self.humanoid_source = complete_humanoid(self.skeleton, self.format)
 
     @property
     def n_vertices(self) -> int:
@@ -374,5 +394,12 @@ class Character:
 
     @property
     def file_from_character(self) -> FloatArray:
-        """``(4, 4)`` transform from character space back to the file's scene space."""
-        return np.asarray(np.linalg.inv(self.skeleton.root_matrix), dtype=np.float64)
+        """``(4, 4)`` transform from character space back to the file's scene space.
+
+        Undoes the orientation of ``skeleton.root_matrix`` but keeps metres (the unit factor
+        of ``units`` stays applied).
+        """
+        back = np.asarray(np.linalg.inv(self.skeleton.root_matrix), dtype=np.float64)
+        if self.units is not None and self.units.scale != 1.0:
+            back[:3, :] *= self.units.scale
+        return back

@@ -11,9 +11,15 @@ For each PATH:
   ``<Keyframes src=…>`` would load it; it prints ``OK <file>: clip 'name', D s``;
 * a directory is checked by the first matching entry of :data:`DIRECTORY_CHECKS`: a character
   folder (``character.toml``), an utterance library (``utterances.toml``) or a folder holding a
-  ``behaviour.xml``.  Characters and utterance libraries are extension points: later work adds
-  their own checks there; for now a character folder's ``behaviour.xml`` and the clip files
-  its ``[clips]`` table names are checked.
+  ``behaviour.xml``.  A character folder is loaded as the desk loads it (``character.toml``
+  validated: an unknown key is refused with a suggestion, ``unknown key 'behavior' (did you
+  mean 'behaviour'?)``; then the model); the clip files its ``[clips]`` table names are
+  loaded; and the behaviour file its ``behaviour`` key names (else a ``behaviour.xml`` beside
+  it, with a note that the desk runs none) is checked with the character's clips, and every
+  joint and morph the file names (``joint=``, ``morph=``, ``joints=``, ``morphs=``,
+  ``head_joints=`` …) must exist on the character: one line per missing name,
+  ``file:line <Element> attribute 'morph': the character has no morph or expression named
+  'blinkk' (did you mean 'blink'?)``.
 
 The limits of :mod:`woz_app.limits` apply, raised by ``WOZ_APP_LIMITS``: a hostile file (a
 ``<Use>`` bomb, a BVH declaring 300 million frames, a ``src=`` outside the behaviour's folder)
@@ -33,7 +39,14 @@ from typing import Any
 
 from woz_app.errors import WozError
 
-__all__ = ["DIRECTORY_CHECKS", "CheckResult", "add_arguments", "check_behaviour", "run"]
+__all__ = [
+    "DIRECTORY_CHECKS",
+    "CheckResult",
+    "add_arguments",
+    "check_behaviour",
+    "missing_names",
+    "run",
+]
 
 CheckResult = tuple[int, list[str], list[str]]
 """``(status, stdout lines, stderr lines)`` of one check."""
@@ -63,47 +76,55 @@ def _clip_loaders() -> Any:
     return ClipLoaders(clip_loaders())
 
 
-def _character(folder: Path) -> tuple[Any, list[str]]:
-    """Return clip loaders fitted to the character in ``folder`` and its ``[clips]`` problems.
+def _character(folder: Path) -> tuple[Any, Any, list[str]]:
+    """Load the character in ``folder``; return it, clip loaders fitted to it and its problems.
 
-    As the desk loads the behaviour and the clip list; the unfitted loaders and no problems
-    when the character itself cannot be loaded (``character.toml`` is not checked yet).
+    The problems are the ``[clips]`` files that fail to load, or (with ``None`` for the
+    character and the unfitted loaders) the one line saying why the character cannot be loaded.
     """
-    try:
-        from woz_app.character.character_file import load_character
-        from woz_app.character.clip_files import character_clips_all
-        from woz_app.control import behaviour_loaders
-    except ImportError:
-        return _clip_loaders(), []
+    from woz_app.character.character_file import CHARACTER_FILE, load_character
+    from woz_app.character.clip_files import character_clips_all
+    from woz_app.control import behaviour_loaders
+
+    toml = folder / CHARACTER_FILE
     try:
         character = load_character(folder)
-    except (WozError, OSError, ValueError):
-        return _clip_loaders(), []
-    _, problems = character_clips_all(character)
-    toml = folder / "character.toml"
-    return behaviour_loaders(character), [
-        f"{toml}: [clips] {' '.join(p.split())}" for p in problems
-    ]
+        _, problems = character_clips_all(character)
+    except (WozError, OSError, ValueError) as exc:
+        return None, _clip_loaders(), [_one_line(exc, toml)]
+    return (
+        character,
+        behaviour_loaders(character),
+        [f"{toml}: [clips] {' '.join(p.split())}" for p in problems],
+    )
 
 
-def check_behaviour(path: Path, seed: int | None = None, loaders: Any = None) -> CheckResult:
+def check_behaviour(
+    path: Path, seed: int | None = None, loaders: Any = None, character: Any = None
+) -> CheckResult:
     """Load the behaviour file ``path``; report ``OK …`` or its error.
 
     ``loaders``: the clip loaders to resolve ``src=`` with (default: every file type, unfitted).
+    ``character``: when given, every joint and morph the file names must exist on it
+    (:func:`missing_names`; one stderr line per missing name).
     """
     from woz_app.behaviour.automatic import DecisionLog
     from woz_app.behaviour.tags import behaviour_tags
     from woz_app.motion import load_behaviour
 
+    tags = list(behaviour_tags(DecisionLog()))
     try:
         behaviour = load_behaviour(
             path,
             seed,
             loaders=_clip_loaders() if loaders is None else loaders,
-            tags=behaviour_tags(DecisionLog()),
+            tags=tags,
         )
+        missing = [] if character is None else missing_names(path, character, tags)
     except (WozError, OSError, ValueError) as exc:  # BehaviourError names file and line
         return 1, [], [_one_line(exc, path)]
+    if missing:
+        return 1, [], missing
     inputs = ", ".join(sorted(behaviour.inputs)) or "none"
     count = len(behaviour.definitions)
     noun = "definition" if count == 1 else "definitions"
@@ -112,6 +133,67 @@ def check_behaviour(path: Path, seed: int | None = None, loaders: Any = None) ->
         names = ", ".join(sorted(behaviour.unused))
         lines.append(f"note {path}: defined but not used by main: {names}")
     return 0, lines, []
+
+
+def missing_names(path: Path, character: Any, tags: Any) -> list[str]:
+    """Return one line per joint or morph the behaviour file names that ``character`` lacks.
+
+    Only names written in the file count (an element's defaults are not checked).  A joint
+    exists when the character's skeleton drives it (a humanoid bone of its map, or a node of
+    that name); a morph when it is one of ``character.morph_names`` (expressions and morph
+    targets).  Each line is a :class:`~woz_app.motion.BehaviourError` message naming the file,
+    line, element and attribute, with the closest name of the character as a suggestion.
+    """
+    import difflib
+
+    from woz_app.limits import current_limits
+    from woz_app.motion import BehaviourError
+    from woz_app.motion.xmlfile.document import validate
+    from woz_app.motion.xmlfile.tags import SPECS
+    from woz_app.motion.xmlfile.tree import parse_xml
+    from woz_app.safe_files import read_bytes
+
+    limits = current_limits()
+    specs = {**SPECS, **{spec.tag: spec for spec in tags}}
+    data = read_bytes(path, "max_text_mb", what="behaviour file", limits=limits)
+    doc = validate(parse_xml(data, str(path), limits=limits), specs, str(path), limits=limits)
+    skeleton = character.skeleton
+    bones = sorted(skeleton.humanoid)
+    morphs = list(character.morph_names)
+    lines: list[str] = []
+    seen: set[int] = set()
+    stack = list(reversed(doc.definitions.values()))
+    while stack:
+        node = stack.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        stack.extend(reversed(node.children))
+        stack.extend(reversed(node.signals.values()))
+        for attr in node.spec.attrs:
+            if not attr.channels or attr.name not in node.values:
+                continue
+            value = node.values[attr.name]
+            for name in (value,) if isinstance(value, str) else tuple(value):
+                if attr.channels == "joints":
+                    if skeleton.node(name) is not None:
+                        continue
+                    what, known = "joint (humanoid bone)", bones
+                elif name in morphs:
+                    continue
+                else:
+                    what, known = "morph or expression", morphs
+                close = difflib.get_close_matches(name, known, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                error = BehaviourError(
+                    f"the character has no {what} named {name[:80]!r}{hint}",
+                    file=str(path),
+                    line=node.line,
+                    element=node.tag,
+                    attribute=attr.name,
+                )
+                lines.append(" ".join(str(error).split()))
+    return lines
 
 
 def _one_line(exc: BaseException, path: Path) -> str:
@@ -136,15 +218,22 @@ CLIP_SUFFIXES = (".bvh", ".clip.json", ".vrma")
 
 
 def _check_character(path: Path, seed: int | None) -> CheckResult:
-    behaviour = path / "behaviour.xml"
-    lines = [
-        f"note {path}: character.toml itself is not checked yet (only its behaviour.xml "
-        "and [clips])"
-    ]
-    loaders, problems = _character(path)
-    if not behaviour.is_file():
-        return (1 if problems else 0), lines, problems
-    status, out, err = check_behaviour(behaviour, seed, loaders)
+    from woz_app.character.character_file import CHARACTER_FILE
+
+    character, loaders, problems = _character(path)
+    if character is None:
+        return 1, [], problems
+    lines: list[str] = []
+    behaviour = character.settings.get("behaviour")
+    if behaviour is None:
+        behaviour = path / "behaviour.xml"
+        if not behaviour.is_file():
+            return (1 if problems else 0), [], problems
+        lines.append(
+            f"note {path / CHARACTER_FILE}: no behaviour key, so the desk runs no behaviour "
+            f"for this character; {behaviour.name} beside it is checked anyway"
+        )
+    status, out, err = check_behaviour(Path(behaviour), seed, loaders, character)
     return max(status, 1 if problems else 0), out + lines, problems + err
 
 

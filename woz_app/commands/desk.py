@@ -1,9 +1,14 @@
-"""``woz-app desk``: start the Wizard-of-Oz desk (also what ``woz-app`` alone does)."""
+"""``woz-app desk``: start the Wizard-of-Oz desk (also what ``woz-app`` alone does).
+
+A ``--character`` that does not exist, or that is a motion file (BVH, woz clip JSON, VRMA), is
+refused before Qt starts: one line ``woz-app desk: PATH: …`` on stderr and exit status 1.
+"""
 
 from __future__ import annotations
 
 import argparse
 import logging
+import sys
 from pathlib import Path
 
 __all__ = ["add_arguments", "run"]
@@ -95,7 +100,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Start the desk; return its exit status."""
+    """Start the desk; return its exit status (1 at once for a ``--character`` to refuse)."""
+    if args.character is not None:
+        from woz_app.character.character_file import check_character_path
+        from woz_app.errors import WozError
+
+        try:
+            check_character_path(args.character)
+        except (WozError, OSError) as exc:
+            print(f"woz-app desk: {' '.join(str(exc).split())}", file=sys.stderr)
+            return 1
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",

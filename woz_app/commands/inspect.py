@@ -3,10 +3,12 @@
 Prints ``{"joints", "humanoid", "morphs", "clips", "vertices", "bounds"}`` as one JSON object
 (``--json``) or a readable summary.  FILE is a model (``.glb``, ``.gltf``, ``.vrm``, ``.vrma``),
 a ``character.toml`` or a ``.bvh`` clip (no mesh: ``vertices`` 0, ``bounds`` null); DIR is a
-character folder.  See :mod:`woz_app.character.summary` for the meaning of each field.  Errors
-go to stderr as one line with exit status 1, never as a traceback; the character's warnings
-(survivable problems, e.g. a viseme mapped to a morph the model lacks) go to stderr as
-``woz-app inspect: warning: …`` lines.  ``--json`` output is always valid JSON (no ``NaN``).
+character folder (a ``character.toml`` whose ``model`` is a motion file is refused, as are its
+unknown keys: :func:`woz_app.character.character_file.read_character_file`).  See
+:mod:`woz_app.character.summary` for the meaning of each field.  Errors go to stderr as one line
+with exit status 1, never as a traceback; the character's warnings (survivable problems, e.g. a
+viseme mapped to a morph the model lacks) go to stderr as ``woz-app inspect: warning: …`` lines.
+``--json`` output is always valid JSON (no ``NaN``).
 """
 
 from __future__ import annotations
@@ -59,10 +61,14 @@ def summary_for(
 
     if path.suffix.lower() == ".bvh":
         return _bvh_summary(path)
-    character = load_character(path)
+    character = load_character(path)  # refuses a .clip.json (a .vrma loads as a skeleton)
     if warnings is not None:
         warnings.extend(character.warnings)
-    return summarise(character, clip, time)
+    data = summarise(character, clip, time)
+    if character.units is not None:  # the factor from the model's units to metres, and why
+        data["units"] = character.units.as_json()
+    data["humanoid_source"] = dict(character.humanoid_source)  # bone -> vrm | name | structure
+    return data
 
 
 def check_time(time: float) -> float:

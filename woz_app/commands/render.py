@@ -11,6 +11,8 @@ one without a behaviour in its rest pose.
 
 A character that cannot be loaded never stops the frame: the message goes to stderr, the
 stand-in figure is drawn in its rest pose and written, and the exit status is 1 (bad input).
+A motion file (BVH, woz clip JSON, VRMA) given as ``--character`` is refused before anything is
+drawn: one line saying how to play it with ``[clips]``, exit status 1.
 ``--time`` must be finite (at most ``max_duration_s``); the rendered size, ``--size`` times
 ``--supersample``, is bounded by :func:`woz_app.render.frame_size.check_frame_size`.
 """
@@ -70,6 +72,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Render the frame; return 0, or 1 with a message on stderr."""
+    from woz_app.character.character_file import check_not_a_motion
     from woz_app.commands.inspect import check_time
     from woz_app.errors import WozError
     from woz_app.render import ensure_gl_platform
@@ -82,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         check_frame_size(width, height, args.supersample)
         time_s = check_time(float(args.time))
+        if args.character is not None:
+            check_not_a_motion(args.character)  # a BVH is a clip: refused, no stand-in
         ensure_gl_platform()
         from woz_app.motion import Pose
         from woz_app.render.framing import DESK_YAW_DEG, drawable_heights, framing_camera

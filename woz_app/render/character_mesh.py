@@ -41,6 +41,7 @@ from woz_app.character.animation import animated_state
 from woz_app.character.character_file import load_character
 from woz_app.character.deform import Deformer
 from woz_app.character.model import Character, Material
+from woz_app.character.units import apply_units
 from woz_app.limits import Limits, current_limits
 from woz_app.motion import Pose
 
@@ -166,7 +167,8 @@ class CharacterMesh:
         time_s: float = 0.0,
         share_with: CharacterMesh | None = None,
     ) -> None:
-        self.character = character
+        # the character.toml ``scale`` override, if any, before anything reads the skeleton
+        self.character = apply_units(character)
         self.deformer: Deformer
         self._last: _LastDeformation
         if share_with is not None and share_with.character is character:

@@ -30,6 +30,7 @@ __all__ = [
     "STAND_IN",
     "FigureHeights",
     "Framing",
+    "clip_planes",
     "drawable_heights",
     "framing_camera",
     "heights_of",
@@ -132,6 +133,29 @@ def framing_camera(
         distance_m=distance,
         yfov_deg=yfov_deg,
     )
+
+
+NEAR_FRACTION = 0.03
+"""The near plane is this fraction of the camera's distance to its target."""
+FAR_SIZES = 35.0
+"""The far plane lies this many character heights beyond the camera's target."""
+FLOOR_EXTENT_M = 8.0
+"""Side of the floor slab (metres); the far plane always reaches past its corners."""
+
+
+def clip_planes(distance_m: float, size_m: float) -> tuple[float, float]:
+    """Return ``(znear, zfar)`` in metres for a camera ``distance_m`` from its target.
+
+    ``znear`` is :data:`NEAR_FRACTION` of the distance (so a close-up of a small character is not
+    cut, and a large one keeps its depth precision); ``zfar`` reaches :data:`FAR_SIZES` heights
+    of the character (``size_m``, at least 0.1 m) and the floor's corners past the target.
+    Non-finite or non-positive inputs are treated as the stand-in's 1.72 m.
+    """
+    d = distance_m if math.isfinite(distance_m) and distance_m > 0.0 else STAND_IN.height_m
+    size = size_m if math.isfinite(size_m) and size_m > 0.0 else STAND_IN.height_m
+    near = max(NEAR_FRACTION * d, 1e-4)
+    far = d + max(FAR_SIZES * max(size, 0.1), FLOOR_EXTENT_M)
+    return near, far
 
 
 def heights_of(character: Any) -> FigureHeights:

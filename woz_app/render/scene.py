@@ -31,6 +31,7 @@ import pyrender
 import trimesh
 
 from woz_app.motion import Pose
+from woz_app.render.framing import clip_planes, drawable_heights
 from woz_app.render.orbit import OrbitCamera
 
 __all__ = [
@@ -123,7 +124,10 @@ class CharacterScene:
     drawable
         The character (see :class:`Drawable`).
     camera
-        Initial camera; change it with :meth:`set_camera`.
+        Initial camera; change it with :meth:`set_camera`.  The near and far planes follow
+        the camera's distance and the character's height
+        (:func:`~woz_app.render.framing.clip_planes`), so a 0.5 m and a 2.5 m character are
+        both drawn unclipped.
     floor
         Whether to draw the floor (a 8 m × 8 m slab, top at y = 0).
     bg_color
@@ -141,8 +145,11 @@ class CharacterScene:
         self.drawable = drawable
         self.scene = pyrender.Scene(bg_color=np.array(bg_color), ambient_light=Lighting.AMBIENT)
         self._camera = camera or OrbitCamera()
+        self.size_m = drawable_heights(drawable).height_m
+        """The character's height in metres (what the clip planes follow)."""
+        near, far = clip_planes(self._camera.distance_m, self.size_m)
         self._pcam = pyrender.PerspectiveCamera(
-            yfov=np.radians(self._camera.yfov_deg), znear=0.05, zfar=60.0
+            yfov=np.radians(self._camera.yfov_deg), znear=near, zfar=far
         )
         self.camera_node = self.scene.add(self._pcam, pose=self._camera.pose(), name="camera")
         Lighting.add_to(self.scene)
@@ -164,6 +171,7 @@ class CharacterScene:
         """Move the camera."""
         self._camera = camera
         self._pcam.yfov = float(np.radians(camera.yfov_deg))
+        self._pcam.znear, self._pcam.zfar = clip_planes(camera.distance_m, self.size_m)
         self.scene.set_pose(self.camera_node, camera.pose())
 
     def set_aspect(self, width_px: int, height_px: int) -> None:
