@@ -168,7 +168,8 @@ def test_inspect_json_contract(tmp_path: Path, capsys: pytest.CaptureFixture[str
         pytest.fail("test data missing from tests/data")
     assert cli.main(["inspect", str(path), "--json", "--clip", "animation_0", "--time", "1"]) == 0
     data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert set(data) == {"joints", "humanoid", "morphs", "clips", "vertices", "bounds"}
+    contract = {"joints", "humanoid", "morphs", "clips", "vertices", "bounds"}  # DESIGN §4
+    assert set(data) == contract | {"units", "humanoid_source"}  # extended compatibly
     assert data["joints"] == ["Bone", "Bone.001"]
     assert data["vertices"] == 160
     assert len(data["bounds"]) == 2 and len(data["bounds"][0]) == 3

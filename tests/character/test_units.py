@@ -124,8 +124,7 @@ def _folder(tmp_path, model, extra=""):
 def test_character_toml_scale_overrides_the_detection(tmp_path):
     rescaled_copy(ADA, tmp_path / "ada_cm.glb", 100.0)
     character = load_character(_folder(tmp_path, tmp_path / "ada_cm.glb", "scale = 0.005\n"))
-    assert character.units.scale == 0.01  # detected at load; the override is applied next
-    apply_units(character)
+    # load_character applies the override after the detection (0.01)
     assert character.units.scale == 0.005 and "character.toml" in character.units.reason
     assert heights_of(character).top_y == pytest.approx(0.5 * 1.705, rel=1e-3)
     assert character.units.warning is None

@@ -209,10 +209,9 @@ def test_start_stop_are_idempotent_and_a_source_restarts() -> None:
     mic = FileMicrophone(np.zeros(800, np.int16), 8_000, now=clock, speed=math.inf)
     mic.stop()  # never started
     assert not mic.health().running
-    with mic:
-        mic.start()
+    with mic:  # starts it; the unpaced file may end at once, so no second start() here
         assert mic.wait(10.0)
-    mic.stop()
+    mic.stop()  # stopped already by the with: nothing happens
     first = mic.drain()
     assert len(first) == 10 and first[0].t == pytest.approx(1.01)
     clock.t = 5.0
