@@ -360,7 +360,9 @@ def build_desk(
         options.seed,
         utterances=utterance_setup(character, clips),
     )
-    motion = loaded.main if loaded is not None else idle_motion()
+    from woz_app.character.character_stages import with_base_stages, with_secondary_stages
+
+    motion = with_base_stages(loaded.main if loaded is not None else idle_motion(), character)
     from woz_app.render.framing import STAND_IN, heights_of
 
     heights = heights_of(character) if character is not None else STAND_IN
@@ -404,7 +406,10 @@ def build_desk(
     )
     layer = ClipLayer(utterances.motion, clips=clips.values())
     player = ClipPlayer(layer, clips, controller.log_gesture)
-    loop = FrameLoop(layer, animation_clock.now, controller, options.rate_hz)
+    # what the participant sees: lookAt maps, constraints and spring bones over everything
+    loop = FrameLoop(
+        with_secondary_stages(layer, character), animation_clock.now, controller, options.rate_hz
+    )
     loop.tick_hooks.append(utterances.controller.tick)
     from woz_app.gui.desk_living import build_desk_living
     from woz_app.gui.living_docks import build_living_docks

@@ -117,7 +117,16 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _pose(drawable: object, path: Path | None, clip: str | None, time_s: float) -> Pose:
-    """Return the pose to draw: the clip's, else the character's behaviour's, else rest."""
+    """Return the pose to draw: the clip's, else the behaviour's, else rest; then secondary."""
+    from woz_app.character.character_stages import apply_stages, secondary_stages
+
+    character = getattr(drawable, "character", None)
+    secondary = secondary_stages(character)
+    return apply_stages(_base_pose(drawable, path, clip, time_s), time_s, secondary)
+
+
+def _base_pose(drawable: object, path: Path | None, clip: str | None, time_s: float) -> Pose:
+    """Return the clip's pose, else the character's behaviour's, else rest (no secondary)."""
     from woz_app.control.character_motion import behaviour_path, load_character_motion
     from woz_app.render.loading import pose_for
 

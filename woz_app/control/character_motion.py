@@ -18,6 +18,7 @@ from pathlib import Path
 from woz_app.behaviour.automatic import DecisionLog
 from woz_app.behaviour.tags import behaviour_tags
 from woz_app.behaviour.utterance_tag import UtteranceSetup
+from woz_app.character.character_stages import with_base_stages
 from woz_app.character.clip_files import clip_loaders
 from woz_app.character.model import Character
 from woz_app.control.idle import idle_motion
@@ -104,7 +105,10 @@ def load_character_motion(
 ) -> Motion:
     """Return the behaviour's ``main`` motion, or :func:`~woz_app.control.idle_motion`.
 
+    The character's base stages (:func:`~woz_app.character.character_stages.with_base_stages`:
+    the relaxed stance) are under it.
+
     As :func:`load_character_behaviour`, with the decisions kept in a log of its own.
     """
     loaded = load_character_behaviour(behaviour, character, report, DecisionLog(), seed)
-    return loaded.main if loaded is not None else idle_motion()
+    return with_base_stages(loaded.main if loaded is not None else idle_motion(), character)
