@@ -31,7 +31,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from woz_app.character.bvh import BvhFile
-from woz_app.character.humanoid import guess_humanoid
+from woz_app.character.humanoid import match_humanoid
 from woz_app.character.quat import FloatArray, quat_conj, quat_mul
 from woz_app.character.retarget import heading_split, local_deltas, quat_rotate, yaw_quat
 from woz_app.character.skeleton import Skeleton
@@ -80,14 +80,19 @@ def bvh_frame(
         raise ClipError(f"{bvh.source}: up_axis must be 'y' or 'z', got '{up_axis}'")
     if facing not in ("auto", "keep"):
         raise ClipError(f"{bvh.source}: facing must be 'auto' or 'keep', got '{facing}'")
-    hmap = dict(guess_humanoid(bvh.names, bvh.parents) if humanoid is None else humanoid)
+    half = np.sqrt(0.5)
+    rot = np.array([-half, 0.0, 0.0, half]) if up_axis.lower() == "z" else np.array([0, 0, 0, 1.0])
+    if humanoid is None:
+        # names first (tokens included), then the shape of the hierarchy for what they miss
+        upright = quat_rotate(rot, bvh.rest_positions()) if bvh.n_joints else None
+        hmap = dict(match_humanoid(bvh.names, bvh.parents, upright).bones)
+    else:
+        hmap = dict(humanoid)
     for bone, joint in hmap.items():
         if joint not in bvh.names:
             raise ClipError(f"{bvh.source}: humanoid bone '{bone}' names no joint '{joint}'")
     if "hips" not in hmap and bvh.n_joints and bvh.names[0] not in hmap.values():
         hmap["hips"] = bvh.names[0]
-    half = np.sqrt(0.5)
-    rot = np.array([-half, 0.0, 0.0, half]) if up_axis.lower() == "z" else np.array([0, 0, 0, 1.0])
     rest = quat_rotate(rot, bvh.rest_positions())
     if facing == "auto":
         for a, b in (("leftUpperLeg", "rightUpperLeg"), ("leftUpperArm", "rightUpperArm")):
@@ -140,7 +145,8 @@ def bvh_to_clip(
     up_axis
         ``"y"`` (default) or ``"z"``: the file's up axis.
     humanoid
-        Bone → BVH joint name; default :func:`~woz_app.character.humanoid.guess_humanoid`.
+        Bone → BVH joint name; default :func:`~woz_app.character.humanoid.match_humanoid` (names,
+        then the hierarchy's shape for the bones the names miss).
         If ``hips`` is absent, the root joint is the hips.
     joints
         ``"humanoid"``: mapped bones only (unmapped joints folded into mapped descendants);
