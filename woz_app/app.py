@@ -18,11 +18,11 @@ import signal
 import subprocess
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from woz_app import __version__
 from woz_app.control import ClipLayer, ClipPlayer, DeskConfig, DeskController, Level
@@ -133,6 +133,8 @@ class Desk:
     clip_player: ClipPlayer
     utterances: DeskUtterances | None = None
     living: DeskLiving | None = None
+    character_problem: str | None = None
+    """Why the asked-for character could not be loaded (the stand-in is shown), else ``None``."""
 
     def close(self) -> None:
         """Close the window (which stops the loop and any session), the audio and devices."""
@@ -194,6 +196,10 @@ def prepare_qt(argv: list[str] | None = None, gl_samples: int | None = None) -> 
     return app
 
 
+_STAND_IN_NOTE = "; showing the stand-in figure."
+"""The end of the desk's message for a character that cannot be loaded."""
+
+
 def load_desk_character(
     path: Path | None, report: Callable[[str], object]
 ) -> tuple[Character | None, Callable[[], Drawable]]:
@@ -224,7 +230,7 @@ def load_desk_character(
         first = CharacterMesh(character)  # a broken file fails here, not per view
         heights_of(character)
     except (WozError, OSError, ValueError) as exc:  # ValueError: numpy's LinAlgError included
-        report(f"The character cannot be loaded ({exc}); showing the stand-in figure.")
+        report(f"The character cannot be loaded ({exc}){_STAND_IN_NOTE}")
         return None, PrimitiveFigure
     unused = [first]
 
@@ -385,6 +391,11 @@ def build_desk(
         controller.report(Level.ERROR, text, "character")
     for warning in character.warnings if character is not None else ():
         controller.report(Level.WARNING, f"The character has a problem: {warning}", "character")
+    if character is not None and loaded is not None:  # behaviours it lacks the bones for
+        from woz_app.behaviour.requirements import missing_for
+
+        for line in missing_for(loaded, character):
+            controller.report(Level.WARNING, line, "character")
     if animation_clock is None:
         animation_clock = SessionClock()
         animation_clock.start()
@@ -441,7 +452,8 @@ def build_desk(
         framing=options.framing,
         docks=docks,
     )
-    return Desk(app, window, controller, loop, animation_clock, player, utterances, living)
+    problem = messages[0] if character is None and character_path is not None and messages else None
+    return Desk(app, window, controller, loop, animation_clock, player, utterances, living, problem)
 
 
 def character_heard(utterances: DeskUtterances) -> bool:
@@ -468,9 +480,39 @@ def utterance_keys(panel: QWidget | None) -> dict[str, str]:
     return keys
 
 
+def build_desk_or_bundled(
+    options: DeskOptions, ask: Callable[[str, str], bool] | None = None, **build: Any
+) -> Desk:
+    """Build the desk; if its character cannot be loaded, offer the bundled one instead.
+
+    ``ask(problem, bundled_name)`` answers the offer (default: a question box,
+    :func:`woz_app.gui.character_offer.ask_for_bundled`).  Declined, the desk keeps the
+    stand-in figure; either way the load error is among the desk's messages.  ``build`` goes
+    to :func:`build_desk` (tests: clocks).
+    """
+    desk = build_desk(options, **build)
+    bundled = resolve_character(None)
+    if desk.character_problem is None or options.character is None or bundled is None:
+        return desk
+    if ask is None:
+        from woz_app.gui.character_offer import ask_for_bundled
+
+        ask = ask_for_bundled
+    problem = desk.character_problem
+    if not ask(problem, bundled.name.capitalize()):
+        return desk
+    desk.close()
+    desk = build_desk(replace(options, character=None), **build)
+    cause = problem.removesuffix(_STAND_IN_NOTE)
+    desk.controller.report(
+        Level.WARNING, f"{cause}; the bundled character is shown instead.", "character"
+    )
+    return desk
+
+
 def run_desk(options: DeskOptions) -> int:
     """Start the desk and run the Qt event loop; return the exit status."""
-    desk = build_desk(options)
+    desk = build_desk_or_bundled(options)
     previous_hook = sys.excepthook
 
     def excepthook(kind: type[BaseException], exc: BaseException, tb: TracebackType | None) -> None:

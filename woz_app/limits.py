@@ -109,6 +109,10 @@ class Limits:
     """All a model file makes the loader hold: every accessor read, every external file."""
     max_image_pixels: int = 67_108_864
     """Pixels of one texture image (8192 × 8192)."""
+    max_spring_joints: int = 4096
+    """VRM spring bone joints, colliders and groups of one model, all together (over it: none)."""
+    max_node_constraints: int = 1024
+    """VRM node constraints (``VRMC_node_constraint``) of one model (over it: none, a warning)."""
 
     bvh_max_frames: int = 1_000_000
     """Frames of one BVH motion."""

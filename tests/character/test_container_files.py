@@ -227,3 +227,21 @@ def test_facing_minus_z_turns_a_plain_gltf(tmp_path: Path) -> None:
     (tmp_path / "character.toml").write_text(f'model = "{model.name}"\nfacing = "up"\n')
     with pytest.raises(CharacterError, match="facing"):
         load_character(tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [("", "relaxed"), ('stance = "relaxed"\n', "relaxed"), ('stance = "rest"\n', "rest")],
+)
+def test_stance_key(tmp_path: Path, text: str, expected: str) -> None:
+    model = _triangle(tmp_path)
+    (tmp_path / "character.toml").write_text(f'model = "{model.name}"\n{text}')
+    assert load_character(tmp_path).settings["stance"] == expected
+
+
+@pytest.mark.parametrize("bad", ['"Relaxed"', '"t-pose"', "1", "true"])
+def test_stance_key_refuses_other_values(tmp_path: Path, bad: str) -> None:
+    model = _triangle(tmp_path)
+    (tmp_path / "character.toml").write_text(f'model = "{model.name}"\nstance = {bad}\n')
+    with pytest.raises(CharacterError, match=r"character\.toml.*stance.*\"relaxed\" or \"rest\""):
+        load_character(tmp_path)

@@ -128,7 +128,7 @@ def test_expression_drives_bound_target_and_direct_target_names() -> None:
         ("negative/broken_human_bone.vrm", r"humanoid bone 'spine' refers to node 12345"),
         (
             "negative/broken_extensions_required.vrm",
-            r"requires unsupported glTF extension\(s\) VRMC_springBone",
+            r"requires unsupported glTF extension\(s\) VRMC_materials_hdr_emissiveMultiplier$",
         ),
     ],
 )

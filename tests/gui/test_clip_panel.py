@@ -9,6 +9,7 @@ import pytest
 from PySide6.QtCore import Qt
 
 from tests.gui.conftest import WHEN
+from woz_app.character.pose_stages import StagedMotion
 from woz_app.control import DeskState
 from woz_app.render.framing import Framing
 from woz_app.session import ManualClock, load_session
@@ -115,7 +116,9 @@ def test_play_changes_the_drawn_pose_stop_returns_and_the_gesture_is_logged(manu
 def test_a_one_shot_clip_ends_by_itself_and_loop_keeps_it_going(manual_desk, qtbot):
     desk, clock = manual_desk()
     panel = desk.window.clip_panel
-    assert desk.loop.motion is desk.clip_player.layer
+    # the frame loop samples the clip layer under the character's secondary stages
+    assert isinstance(desk.loop.motion, StagedMotion)
+    assert desk.loop.motion.child is desk.clip_player.layer
     wave = next(c for c in desk.clip_player.clips if c.name == "wave")
 
     panel.select("wave")

@@ -9,6 +9,9 @@ Schema (paths are relative to the folder holding ``character.toml``)::
                                     #   that faces −Z (VRM 0.x is turned automatically)
     scale = 0.01                    # optional: the model's units → metres (a positive number;
                                     #   e.g. 0.01 for a model authored in centimetres)
+    stance = "relaxed"              # optional: "relaxed" (default: arms down over a T- or
+                                    #   A-pose rest, under the behaviour) or "rest" (the file's
+                                    #   own rest pose where the behaviour leaves joints alone)
 
     [humanoid]                      # optional: VRM bone = "joint/node name"; replaces the
     hips = "mixamorig:Hips"         #   mapping guessed from names (VRM files have their own)
@@ -23,14 +26,27 @@ Schema (paths are relative to the folder holding ``character.toml``)::
     right_eye = "rightEye"
 
     [clips]                         # optional: clip name = file (BVH, woz clip JSON, glTF/VRMA
-    wave = "clips/wave.bvh"         #   with "#clip" for one of its animations)
+    wave = "clips/wave.bvh"         #   with "#clip" for one of its animations), or a table
+    walk = { file = "clips/walk.bvh", root = "in_place" }     # with options:
+    box = { file = "box.bvh", heading = 180, scale = 1.0, trim = [1.5, 6.0] }
+
+``[clips]`` options (:mod:`woz_app.character.clip_options`; a plain file name means all
+defaults): ``heading = "auto"`` (default: a BVH, VRMA or glTF clip is turned about +Y so its
+performer faces +Z in its first frames, detected from the shoulder and hip lines and the toes,
+snapped to an axis within 20°; woz clip JSON is never turned) or degrees to turn it by about +Y;
+``root = "keep"`` (default: as recorded), ``"in_place"`` (no horizontal travel, height and turns
+kept: a walk on the spot) or ``"horizontal"`` (horizontal travel only, the height stays the
+first frame's); ``scale = "auto"`` (default: root translation fitted to the character's legs)
+or a positive factor on the clip's own root translation; ``trim = [start_s, end_s]`` (inside the
+clip, checked when it loads).  An unknown option is refused with a suggestion.
 
 Everything read is kept in ``Character.settings`` with paths resolved to absolute paths:
 ``settings["behaviour"]: Path | None``, ``settings["visemes"]: dict[str, dict[str, float]]``,
-``settings["gaze"]: dict[str, str]``, ``settings["clips"]: dict[str, str]``,
-``settings["character_dir"]: Path``, ``settings["scale"]: float`` (only when given).  Errors
-name the file and key; an unknown key is refused with the nearest known one as a suggestion
-(``unknown key 'behavior' (did you mean 'behaviour'?)``).
+``settings["gaze"]: dict[str, str]``, ``settings["clips"]: dict[str, str]`` (name → file, for
+either form), ``settings["clip_options"]: dict[str, ClipOptions]`` (name → options, defaults
+for a plain file name), ``settings["character_dir"]: Path``, ``settings["scale"]: float``
+(only when given).  Errors name the file and key; an unknown key is refused with the nearest
+known one as a suggestion (``unknown key 'behavior' (did you mean 'behaviour'?)``).
 
 A motion file (BVH, woz clip JSON; VRMA too as ``model``, while a bare ``.vrma`` loads as a
 skeleton for ``inspect``) given as the character is refused with a message saying how to play it
@@ -54,6 +70,7 @@ from typing import Any
 
 import numpy as np
 
+from woz_app.character.clip_options import ClipOptions, parse_clip_entry
 from woz_app.character.container import describe
 from woz_app.character.errors import CharacterError, CharacterFileError
 from woz_app.character.gltf import load_model
@@ -78,7 +95,18 @@ __all__ = [
 CHARACTER_FILE = "character.toml"
 _MODEL_SUFFIXES = (".glb", ".gltf", ".vrm")
 KEYS = frozenset(
-    {"name", "model", "behaviour", "facing", "scale", "humanoid", "visemes", "gaze", "clips"}
+    {
+        "name",
+        "model",
+        "behaviour",
+        "facing",
+        "scale",
+        "stance",
+        "humanoid",
+        "visemes",
+        "gaze",
+        "clips",
+    }
 )
 """The top-level keys ``character.toml`` may hold."""
 _MOTION_KINDS = (
@@ -164,6 +192,11 @@ def read_character_file(path: Path, *, limits: Limits | None = None) -> dict[str
         shown = repr(facing[:20]) if isinstance(facing, str) else describe(facing)
         raise fail("facing", f'must be "+z" or "-z", not {shown}')
     out["facing"] = facing
+    stance = data.get("stance", "relaxed")
+    if stance not in ("relaxed", "rest"):
+        shown = repr(stance[:20]) if isinstance(stance, str) else describe(stance)
+        raise fail("stance", f'must be "relaxed" or "rest", not {shown}')
+    out["stance"] = stance
     humanoid = table("humanoid", data.get("humanoid", {}))
     for bone, joint in humanoid.items():
         if bone not in HUMANOID_BONES:
@@ -181,13 +214,15 @@ def read_character_file(path: Path, *, limits: Limits | None = None) -> dict[str
     out["gaze"] = dict(gaze)
     clips = table("clips", data.get("clips", {}))
     files: dict[str, str] = {}
-    for name, src in clips.items():
-        if not isinstance(src, str) or not src:
-            raise fail(f"clips.{name[:80]}", "must be a clip file name")
+    options: dict[str, ClipOptions] = {}
+    for name, entry in clips.items():
+        key = f"clips.{name[:80]}"
+        src, options[name] = parse_clip_entry(key, entry, fail)
         file_part = src if (base / src).exists() or "#" not in src else src.rsplit("#", 1)[0]
-        inside(f"clips.{name[:80]}", file_part)
+        inside(key if isinstance(entry, str) else f"{key}.file", file_part)
         files[name] = str(base / src)
     out["clips"] = files
+    out["clip_options"] = options
     return out
 
 

@@ -15,7 +15,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from woz_app.character.model import Character
+from woz_app.character.node_constraints import node_constraint_stages
 from woz_app.character.pose_stages import PoseStage, StagedMotion
+from woz_app.character.relaxed_stance import relaxed_stance_stages
+from woz_app.character.spring_stage import spring_bone_stages
+from woz_app.character.vrm_look_at import vrm_look_at_stages
 from woz_app.motion.base import Motion
 from woz_app.motion.pose import Pose
 
@@ -33,6 +37,7 @@ def base_stages(character: Character | None) -> list[PoseStage]:
     if character is None:
         return []
     stages: list[PoseStage] = []
+    stages.extend(relaxed_stance_stages(character))
     return stages
 
 
@@ -41,6 +46,9 @@ def secondary_stages(character: Character | None) -> list[PoseStage]:
     if character is None:
         return []
     stages: list[PoseStage] = []
+    stages.extend(vrm_look_at_stages(character))
+    stages.extend(node_constraint_stages(character))
+    stages.extend(spring_bone_stages(character))
     return stages
 
 

@@ -19,6 +19,16 @@ descendants, and BVH/glTF/VRMA clips are turned from their source rest pose onto
 (CMU's splayed legs, Biovision's hanging arms → the VRM T-pose).  Without a target the clip is
 the plain rest-relative conversion.
 
+A ``character.toml`` ``[clips]`` entry may carry options (:mod:`woz_app.character.clip_options`:
+heading, root mode, scale, trim); :func:`load_character_clip` and :func:`character_clips_all`
+apply them, with ``heading = "auto"`` by default: a BVH, VRMA or glTF clip is turned to face
++Z from its first frames (:mod:`woz_app.character.clip_heading`).  :func:`load_clip` without
+``options`` and the behaviour file's loaders (:func:`clip_loaders`) load a file as it is.
+
+A clip recorded on a skeleton that matches too few of the target's required humanoid bones
+is refused, naming the file and the missing bones
+(:func:`woz_app.character.fitting.check_matched`).
+
 ``motion`` must not import ``character``, so the app layer registers these with the motion
 package: ``ClipLoaders(clip_loaders(character.skeleton))`` (each loader is
 ``loader(path, fragment)``).
@@ -26,11 +36,20 @@ package: ``ClipLoaders(clip_loaders(character.skeleton))`` (each loader is
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from pathlib import Path
 
 from woz_app.character.bvh import load_bvh
 from woz_app.character.bvh_clip import bvh_frame, bvh_rest_positions, bvh_to_clip
+from woz_app.character.clip_heading import detect_heading
+from woz_app.character.clip_options import (
+    ClipOptions,
+    apply_root_mode,
+    scale_root,
+    trim_clip,
+    turn_clip,
+)
 from woz_app.character.fitting import fit_clip, skeleton_rest_positions
 from woz_app.character.gltf import load_model
 from woz_app.character.gltf_clips import animation_clip
@@ -42,7 +61,18 @@ from woz_app.errors import WozError
 from woz_app.motion.clip import ClipData, load_clip_json
 from woz_app.motion.errors import ClipError
 
-__all__ = ["character_clips_all", "clip_loaders", "load_clip", "split_src"]
+__all__ = [
+    "adapt_clip",
+    "character_clips_all",
+    "clip_loaders",
+    "load_character_clip",
+    "load_clip",
+    "split_src",
+]
+
+_log = logging.getLogger(__name__)
+_MIN_CONFIDENCE = 0.5
+"""Below this confidence ``heading = "auto"`` leaves a clip as it is (and says so)."""
 
 FileLoader = Callable[[Path, "str | None"], ClipData]
 _Source = tuple[ClipData, "dict[str, FloatArray] | None"]
@@ -73,6 +103,8 @@ def load_clip(
     *,
     joints: str = "auto",
     target: Skeleton | None = None,
+    options: ClipOptions | None = None,
+    notes: list[str] | None = None,
 ) -> ClipData:
     """Load a clip from a file reference (forms in the module docstring).
 
@@ -86,18 +118,122 @@ def load_clip(
         For model animations: ``"auto"``, ``"humanoid"`` or ``"all"``.
     target
         The skeleton the clip will play on; when given the clip is fitted to it.
+    options
+        ``[clips]`` options (:func:`adapt_clip`); ``None``: the file as it is.
+    notes
+        Receives one-line notes (the detected heading and the turn applied).
 
     Raises
     ------
     ClipError
-        Unknown file type, missing clip, malformed file (the message names the file).
+        Unknown file type, missing clip, malformed file, a ``trim`` outside the clip, a
+        skeleton that matches too few of the target's humanoid bones (the message names the
+        file).
     CharacterError
         A model file that cannot be read as glTF.
     """
     path, fragment = split_src(path_or_uri, base_dir)
     reader = _reader_for(path)
     clip, rest = _model(path, fragment, joints) if reader is _model else reader(path, fragment)
-    return clip if target is None else fit_clip(clip, target, rest)
+    if options is not None:
+        return adapt_clip(clip, rest, target, options, source=str(path), notes=notes)
+    return clip if target is None else fit_clip(clip, target, rest, source=str(path))
+
+
+def adapt_clip(
+    clip: ClipData,
+    rest: dict[str, FloatArray] | None,
+    target: Skeleton | None,
+    options: ClipOptions,
+    *,
+    source: str = "",
+    notes: list[str] | None = None,
+) -> ClipData:
+    """Apply ``[clips]`` options to a loaded clip and fit it to ``target``.
+
+    In this order: ``trim``; ``heading`` (``"auto"`` detects the facing on the source skeleton
+    ``rest``, so only clips recorded on a skeleton are turned, never woz clip JSON; below a
+    confidence of 0.5 the clip is left as it is and a note says so); fitting to ``target``
+    (root translation fitted to its legs unless ``scale`` is a number, which then multiplies
+    the clip's own); the ``root`` mode.
+
+    Parameters
+    ----------
+    clip, rest
+        The clip as read and the rest positions of its source skeleton (``None`` for JSON).
+    target
+        The skeleton it will play on, or ``None`` (no fitting).
+    options
+        The options.
+    source
+        The clip's file, for messages.
+    notes
+        Receives one-line notes about the heading.
+
+    Raises
+    ------
+    ClipError
+        ``trim`` outside the clip, or the skeleton matches too few bones of ``target``.
+    """
+    where = source or f"clip '{clip.name}'"
+    if options.trim is not None:
+        try:
+            clip = trim_clip(clip, *options.trim)
+        except ClipError as exc:
+            raise ClipError(f"{where}: {exc}") from None
+    turn = 0.0
+    if options.heading == "auto":
+        estimate = detect_heading(clip, rest) if rest else None
+        if estimate is not None:
+            text = f"{where}: {estimate.describe()}"
+            if estimate.confidence >= _MIN_CONFIDENCE:
+                turn = estimate.turn_deg
+            else:
+                text = (
+                    f"{where}: the facing is unclear ({estimate.describe()}); not turned "
+                    "(set heading = degrees in [clips])"
+                )
+            _log.info("%s", text)
+            if notes is not None:
+                notes.append(text)
+    else:
+        turn = float(options.heading)
+    clip = turn_clip(clip, turn)
+    if target is not None:
+        clip = fit_clip(clip, target, rest, scale_root=options.scale == "auto", source=source)
+    if options.scale != "auto":
+        clip = scale_root(clip, float(options.scale))
+    return apply_root_mode(clip, options.root)
+
+
+def load_character_clip(
+    character: Character, name: str, notes: list[str] | None = None
+) -> ClipData:
+    """Load ``[clips]`` clip ``name`` of a character with its options, fitted to its skeleton.
+
+    The clip is named ``name``; options default when ``settings["clip_options"]`` lacks it.
+
+    Raises
+    ------
+    KeyError
+        The character's ``[clips]`` has no clip ``name``.
+    ClipError, CharacterError
+        As :func:`load_clip`.
+    """
+    settings = character.settings if isinstance(character.settings, dict) else {}
+    src = settings.get("clips", {})[name]
+    options = settings.get("clip_options", {}).get(name, ClipOptions())
+    clip = load_clip(str(src), target=character.skeleton, options=options, notes=notes)
+    if clip.name == name:
+        return clip
+    return ClipData(
+        name=str(name),
+        rotations=clip.rotations,
+        weights=clip.weights,
+        root_position=clip.root_position,
+        root_rotation=clip.root_rotation,
+        duration=clip.duration,
+    )
 
 
 def clip_loaders(target: Skeleton | None = None) -> dict[str, FileLoader]:
@@ -109,7 +245,7 @@ def clip_loaders(target: Skeleton | None = None) -> dict[str, FileLoader]:
     def wrap(reader: Callable[[Path, str | None], _Source]) -> FileLoader:
         def load(path: Path, fragment: str | None) -> ClipData:
             clip, rest = reader(path, fragment)
-            return clip if target is None else fit_clip(clip, target, rest)
+            return clip if target is None else fit_clip(clip, target, rest, source=str(path))
 
         return load
 
@@ -171,9 +307,9 @@ def character_clips_all(character: Character) -> tuple[dict[str, ClipData], list
     """Every clip a character offers: its model's own animations, then its ``[clips]`` files.
 
     Own animations are converted with ``joints="all"`` (every animated node, so they replay
-    exactly on this skeleton); ``character.toml`` clips are loaded with :func:`load_clip` and
-    fitted to this skeleton.  A clip file or animation that fails to load is reported, not
-    raised, so one bad clip does not empty a clip list.
+    exactly on this skeleton); ``character.toml`` clips are loaded with their options and
+    fitted to this skeleton (:func:`load_character_clip`).  A clip file or animation that fails
+    to load is reported, not raised, so one bad clip does not empty a clip list.
 
     Returns
     -------
@@ -188,18 +324,9 @@ def character_clips_all(character: Character) -> tuple[dict[str, ClipData], list
         except WozError as exc:  # e.g. resampling it would pass max_clip_keys
             problems.append(f"animation '{anim.name}': {exc}")
     files = character.settings.get("clips", {}) if isinstance(character.settings, dict) else {}
-    for name, src in dict(files).items():
+    for name in dict(files):
         try:
-            clip = load_clip(str(src), target=character.skeleton)
+            clips[str(name)] = load_character_clip(character, name)
         except WozError as exc:
             problems.append(f"clip '{name}': {exc}")
-            continue
-        clips[str(name)] = ClipData(
-            name=str(name),
-            rotations=clip.rotations,
-            weights=clip.weights,
-            root_position=clip.root_position,
-            root_rotation=clip.root_rotation,
-            duration=clip.duration,
-        )
     return clips, problems

@@ -80,6 +80,9 @@ SUPPORTED_EXTENSIONS: frozenset[str] = frozenset(
         "VRM",
         "VRMC_vrm",
         "VRMC_vrm_animation",
+        "VRMC_springBone",
+        "VRMC_node_constraint",
+        "VRMC_materials_mtoon",
         "KHR_materials_unlit",
         "KHR_texture_transform",
         "KHR_materials_emissive_strength",
@@ -89,10 +92,12 @@ SUPPORTED_EXTENSIONS: frozenset[str] = frozenset(
 """Extensions a file may list in ``extensionsRequired`` and still load.
 
 The glTF rule is followed strictly: a file that *requires* an extension this loader does not
-implement is refused (e.g. ``VRMC_springBone``, ``VRMC_node_constraint``,
-``VRMC_materials_mtoon``, Draco, meshopt).  Such extensions are fine in ``extensionsUsed``
-(they are then ignored: no spring bones, constraints or MToon shading).  Texture transforms are
-accepted but not applied.  ``KHR_mesh_quantization`` needs nothing extra: integer and
+implement is refused (e.g. Draco, meshopt, ``VRMC_materials_hdr_emissiveMultiplier``).  Such
+extensions are fine in ``extensionsUsed`` (they are then ignored).  Spring bones, node
+constraints and MToon are implemented (:mod:`~woz_app.character.spring_bones`,
+:mod:`~woz_app.character.node_constraints`, :mod:`~woz_app.character.mtoon`), approximately
+where their modules say so.  Texture transforms are accepted but not applied.
+``KHR_mesh_quantization`` needs nothing extra: integer and
 normalised-integer vertex attributes and morph deltas are read like any accessor."""
 
 

@@ -6,7 +6,9 @@
 * :func:`align_rest`: a clip recorded on a rest pose other than the target's (CMU's zero pose
   has legs splayed by 20°, Biovision's has the arms hanging down; VRM's is a T-pose) is turned so
   that the target reproduces the source's *absolute* bone directions, not just the deltas.
-* :func:`fit_clip` does both and scales the root translation by the ratio of leg lengths.
+* :func:`fit_clip` does both and scales the root translation by the ratio of leg lengths;
+  a clip recorded on a skeleton that matches too few of the target's required humanoid bones
+  (:func:`check_matched`) is refused with a message naming the missing bones.
 """
 
 from __future__ import annotations
@@ -20,11 +22,13 @@ from woz_app.character.quat import FloatArray, quat_conj, quat_mul
 from woz_app.character.retarget import make_continuous
 from woz_app.character.skeleton import Skeleton
 from woz_app.motion.clip import ClipData, Interpolation, Track
-from woz_app.motion.names import HUMANOID_BONES, HUMANOID_PARENT
+from woz_app.motion.errors import ClipError
+from woz_app.motion.names import HUMANOID_BONES, HUMANOID_PARENT, REQUIRED_HUMANOID_BONES
 
 __all__ = [
     "BONE_CHILDREN",
     "align_rest",
+    "check_matched",
     "fit_clip",
     "fit_clip_to_bones",
     "leg_length",
@@ -277,12 +281,56 @@ def leg_length(rest: Mapping[str, FloatArray]) -> float | None:
     return height if height > 1e-6 else None
 
 
+_SHOWN_MISSING = 5
+"""How many missing bones a refusal names before it gives the count."""
+
+
+def check_matched(
+    clip: ClipData,
+    target_bones: Collection[str],
+    source_bones: Collection[str],
+    source: str = "",
+) -> None:
+    """Refuse a clip whose skeleton matches fewer than half the target's required bones.
+
+    The bones that count are the VRM required humanoid bones (hips, spine, head, upper and
+    lower arms, hands, upper and lower legs, feet) that the target has; one is matched when
+    the clip's source skeleton has it and the clip drives it (a bone the clip leaves at rest
+    still counts when the source has it).  An upper-body clip (9 of 15) passes; a BVH whose
+    joint names gave only the hips does not.  A target with none of them is not checked.
+
+    Raises
+    ------
+    ClipError
+        One line: ``SOURCE: the clip's skeleton matches only N of the character's M required
+        humanoid bones; missing: a, b, c, d, e (+K more)``.
+    """
+    required = [b for b in HUMANOID_BONES if b in REQUIRED_HUMANOID_BONES and b in target_bones]
+    if not required:
+        return
+    have = set(source_bones) | {b for b in clip.rotations if b in REQUIRED_HUMANOID_BONES}
+    matched = [b for b in required if b in have]
+    if 2 * len(matched) >= len(required):
+        return
+    missing = [b for b in required if b not in have]
+    shown = ", ".join(missing[:_SHOWN_MISSING])
+    more = len(missing) - _SHOWN_MISSING
+    tail = f" (+{more} more)" if more > 0 else ""
+    where = f"{source}: " if source else f"clip '{clip.name}': "
+    raise ClipError(
+        f"{where}the clip's skeleton matches only {len(matched)} of the character's "
+        f"{len(required)} required humanoid bones; missing: {shown}{tail} "
+        "(name its joints in the usual way, e.g. LeftArm/LeftForeArm, or map them)"
+    )
+
+
 def fit_clip(
     clip: ClipData,
     target: Skeleton,
     source_rest: Mapping[str, FloatArray] | None = None,
     *,
     scale_root: bool = True,
+    source: str = "",
 ) -> ClipData:
     """Fit a humanoid clip to a target skeleton: missing bones, rest pose, root scale.
 
@@ -298,7 +346,17 @@ def fit_clip(
     scale_root
         Scale ``root_position`` by the ratio of the target's to the source's hip height above
         the ankles, so that strides fit the target's legs (no foot sliding from size alone).
+    source
+        The clip's file, for the message of a refusal.
+
+    Raises
+    ------
+    ClipError
+        With ``source_rest``: the source skeleton matches too few of the target's required
+        humanoid bones (:func:`check_matched`).
     """
+    if source_rest:
+        check_matched(clip, target.humanoid, source_rest, source)
     out = fit_clip_to_bones(clip, target.humanoid)
     if not source_rest:
         return out

@@ -36,8 +36,11 @@ from woz_app.character.model import (
     Skin,
     Texture,
 )
+from woz_app.character.mtoon import read_mtoon
+from woz_app.character.node_constraints import read_node_constraints
 from woz_app.character.quat import FloatArray, IntArray, decompose_matrix
 from woz_app.character.skeleton import Skeleton, node_depths
+from woz_app.character.spring_bones import read_spring_bones
 from woz_app.character.units import apply_units
 from woz_app.errors import InputLimitError, WozError
 
@@ -120,6 +123,8 @@ def _load(doc: GltfDocument) -> Character:
     meshes = read_meshes(doc, names, skins, [m.texcoord for m in materials], warnings)
     animations = _animations(doc, len(names), warnings)
     meta, expressions, look_at = vrm.read_vrm(doc, fmt, meshes, warnings)
+    springs = read_spring_bones(doc.extensions, fmt, doc.items("nodes"), parents, warnings)
+    constraints = read_node_constraints(doc.items("nodes"), parents, warnings, limits=doc.limits)
     name = str(meta.get("name") or meta.get("title") or doc.path.stem)
     for w in warnings:
         _log.info("%s: %s", doc.path, w)
@@ -133,6 +138,8 @@ def _load(doc: GltfDocument) -> Character:
         materials=tuple(materials),
         expressions=expressions,
         look_at=look_at,
+        spring_bones=springs,
+        constraints=constraints,
         animations=tuple(animations),
         meta=meta,
         warnings=warnings,
@@ -342,6 +349,9 @@ def _materials(doc: GltfDocument, warnings: list[str]) -> list[Material]:
                 double_sided=mat.get("doubleSided", False) is True,
                 unlit="KHR_materials_unlit"
                 in _object(doc, mat.get("extensions"), f"{where}.extensions"),
+                mtoon=read_mtoon(
+                    mat, mi, doc.extensions, lambda ref, at: texture(ref, at)[0], warnings
+                ),
             )
         )
     return out

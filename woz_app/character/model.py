@@ -34,8 +34,11 @@ import numpy.typing as npt
 
 from woz_app.character.quat import FloatArray, IntArray
 from woz_app.character.skeleton import Skeleton
+from woz_app.character.spring_bones import SpringBones
 
 if TYPE_CHECKING:
+    from woz_app.character.mtoon import MToon
+    from woz_app.character.node_constraints import NodeConstraint
     from woz_app.character.units import Units
 
 __all__ = [
@@ -185,6 +188,8 @@ class Material:
     alpha_cutoff: float = 0.5
     double_sided: bool = False
     unlit: bool = False
+    mtoon: MToon | None = None
+    """VRM MToon parameters (:mod:`woz_app.character.mtoon`), ``None`` for other materials."""
 
 
 @dataclass(frozen=True)
@@ -353,6 +358,10 @@ class Character:
     settings: dict[str, Any] = field(default_factory=dict)
     units: Units | None = None
     humanoid_source: dict[str, str] = field(default_factory=dict)
+    spring_bones: SpringBones = field(default_factory=SpringBones)
+    """VRM spring bones (:mod:`woz_app.character.spring_bones`); empty: none."""
+    constraints: tuple[NodeConstraint, ...] = ()
+    """VRM node constraints in evaluation order (:mod:`woz_app.character.node_constraints`)."""
 
     def __post_init__(self) -> None:
         if not self.humanoid_source:

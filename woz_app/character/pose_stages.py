@@ -18,11 +18,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
+import numpy as np
+import numpy.typing as npt
+
 from woz_app.motion.base import Motion
 from woz_app.motion.errors import MotionError
 from woz_app.motion.pose import ChannelLayout, Pose
 
-__all__ = ["PoseStage", "StagedMotion"]
+__all__ = ["PoseStage", "StagedMotion", "with_joint_rotations"]
 
 
 @runtime_checkable
@@ -51,7 +54,8 @@ class PoseStage(Protocol):
 class StagedMotion(Motion):
     """``motion`` followed by ``stages`` in order; events and layout pass to ``motion``.
 
-    With no stages it returns ``motion``'s poses unchanged (the same objects).
+    With no stages it returns ``motion``'s poses unchanged (the same objects).  Its name is
+    ``motion``'s unless one is given.
     """
 
     def __init__(self, motion: Motion, stages: Sequence[PoseStage], *, name: str | None = None):
@@ -59,7 +63,7 @@ class StagedMotion(Motion):
             raise MotionError(f"StagedMotion: {motion!r} is not a motion")
         self.child = motion
         self.stages = tuple(stages)
-        self.name = name
+        self.name = name if name is not None else motion.name  # it stands for the motion
         joints: list[str] = []
         morphs: list[str] = []
         for stage in self.stages:
@@ -111,3 +115,25 @@ class StagedMotion(Motion):
         for stage in self.stages:
             pose = stage.apply(pose, t)
         return pose
+
+
+def with_joint_rotations(
+    pose: Pose, rotations: npt.NDArray[np.float64], joint_mask: npt.NDArray[np.bool_]
+) -> Pose:
+    """Return ``pose`` with its joint rotations and joint mask replaced (arrays not copied).
+
+    ``rotations`` is ``(n_joints, 4)`` and ``joint_mask`` ``(n_joints,)`` in ``pose.layout``;
+    the morphs and the root are ``pose``'s.  Stages copy ``pose.rotations`` and
+    ``pose.joint_mask``, write the joints they set, and return this.
+    """
+    return Pose(
+        pose.layout,
+        rotations,
+        joint_mask,
+        pose.weights,
+        pose.morph_mask,
+        pose.defined_root_position,
+        pose.defined_root_rotation,
+        any_joint=bool(joint_mask.any()),
+        any_morph=pose.any_morph,
+    )

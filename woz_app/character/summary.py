@@ -81,12 +81,12 @@ def deformed_vertices(
 
 
 def _listed_clip(character: Character, name: str) -> Any:
-    from woz_app.character.clip_files import load_clip
+    from woz_app.character.clip_files import load_character_clip
     from woz_app.errors import WozError
 
     src = character.settings["clips"][name]
     try:
-        return load_clip(src, target=character.skeleton)
+        return load_character_clip(character, name)  # with its [clips] options
     except (WozError, OSError) as exc:
         raise CharacterError(f"clip {name!r} ({src}): {exc}") from exc
 

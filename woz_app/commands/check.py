@@ -19,7 +19,9 @@ For each PATH:
   joint and morph the file names (``joint=``, ``morph=``, ``joints=``, ``morphs=``,
   ``head_joints=`` …) must exist on the character: one line per missing name,
   ``file:line <Element> attribute 'morph': the character has no morph or expression named
-  'blinkk' (did you mean 'blink'?)``.
+  'blinkk' (did you mean 'blink'?)``; the automatic behaviours the character cannot show for
+  lack of bones or morphs (a quadruped running a humanoid behaviour) are named in ``note``
+  lines (:func:`woz_app.behaviour.requirements.missing_for`), without failing the check.
 
 The limits of :mod:`woz_app.limits` apply, raised by ``WOZ_APP_LIMITS``: a hostile file (a
 ``<Use>`` bomb, a BVH declaring 300 million frames, a ``src=`` outside the behaviour's folder)
@@ -129,6 +131,10 @@ def check_behaviour(
     count = len(behaviour.definitions)
     noun = "definition" if count == 1 else "definitions"
     lines = [f"OK {path}: {count} {noun}, inputs: {inputs}"]
+    if character is not None:  # behaviours the character cannot show: said, not refused
+        from woz_app.behaviour.requirements import missing_for
+
+        lines.extend(f"note {path}: {line}" for line in missing_for(behaviour, character))
     if behaviour.unused:
         names = ", ".join(sorted(behaviour.unused))
         lines.append(f"note {path}: defined but not used by main: {names}")

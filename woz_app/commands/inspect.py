@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["add_arguments", "check_time", "run", "summary_for"]
+__all__ = ["add_arguments", "check_time", "run", "summary_for", "view_warnings"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,11 +64,39 @@ def summary_for(
     character = load_character(path)  # refuses a .clip.json (a .vrma loads as a skeleton)
     if warnings is not None:
         warnings.extend(character.warnings)
+        warnings.extend(view_warnings(character))
     data = summarise(character, clip, time)
     if character.units is not None:  # the factor from the model's units to metres, and why
         data["units"] = character.units.as_json()
     data["humanoid_source"] = dict(character.humanoid_source)  # bone -> vrm | name | structure
     return data
+
+
+def view_warnings(character: Any) -> list[str]:
+    """Return a warning per default framing that shows nothing of the character at rest.
+
+    The framings are computed from the character's measured bounds, so this catches models
+    whose bounds are degenerate (not finite, or too large for the camera's range).
+    """
+    from woz_app.render.framing import (
+        DESK_YAW_DEG,
+        Framing,
+        box_in_view,
+        character_box,
+        framing_camera,
+        heights_of,
+    )
+
+    heights = heights_of(character)
+    lines = []
+    for framing in Framing:
+        camera = framing_camera(heights, framing, yaw_deg=DESK_YAW_DEG)
+        if not box_in_view(camera, character_box(heights), aspect=4.0 / 3.0):
+            lines.append(
+                f"nothing of the character is in view in the {framing.value} framing at rest "
+                "(check its units and bounds above)"
+            )
+    return lines
 
 
 def check_time(time: float) -> float:

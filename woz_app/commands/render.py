@@ -3,7 +3,10 @@
 ``woz-app render [--character DIR|FILE] --out frame.png [--clip NAME --time T]
 [--size 640x480] [--framing conversation|full]`` (DESIGN §4).  The camera frames the
 character's head and torso by default (:mod:`woz_app.render.framing`); ``--framing full``
-shows the whole body.  Without ``--character`` the bundled character is drawn (the
+shows the whole body; the framing is settled on the posed character (where its clip has
+carried it, with room above a raised hand: :func:`woz_app.render.framing_tracker.posed_camera`),
+and a frame with nothing of the character in view says so on stderr (``woz-app render:
+warning: …``).  Without ``--character`` the bundled character is drawn (the
 stand-in figure when none is bundled).  ``--clip``/``--time`` pose the character from one of
 its clips; without ``--clip`` a character that has a behaviour file is drawn as its behaviour
 poses it at ``--time`` (so the bundled character stands at idle, not in its T-pose rest), and
@@ -27,6 +30,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from woz_app.motion import Pose
+    from woz_app.render.scene import CharacterScene
 
 __all__ = ["add_arguments", "parse_size", "run"]
 
@@ -104,6 +108,9 @@ def run(args: argparse.Namespace) -> int:
         scene = CharacterScene(drawable, camera)
         pose = _pose(drawable, args.character, args.clip, time_s) if loaded else Pose.neutral()
         scene.update(pose)
+        warning = _follow_pose(scene, args.framing, pose, width / height)
+        if warning is not None:
+            report(f"warning: {warning}")
         with OffscreenRenderer(
             width, height, supersample=args.supersample, shadows=not args.no_shadows
         ) as renderer:
@@ -116,8 +123,25 @@ def run(args: argparse.Namespace) -> int:
     return 0 if loaded else 1
 
 
+def _follow_pose(scene: CharacterScene, framing: str, pose: Pose, aspect: float) -> str | None:
+    """Settle the framing on the posed character; return a warning if none of it is in view."""
+    from woz_app.render.framing import DESK_YAW_DEG
+    from woz_app.render.framing_tracker import posed_camera, view_warning
+    from woz_app.render.scene import root_matrix
+
+    camera = posed_camera(
+        scene.drawable, scene.heights, framing, pose, yaw_deg=DESK_YAW_DEG, aspect=aspect
+    )
+    scene.set_camera(camera)
+    return view_warning(camera, scene.heights, framing, root_matrix(pose), aspect=aspect)
+
+
 def _pose(drawable: object, path: Path | None, clip: str | None, time_s: float) -> Pose:
-    """Return the pose to draw: the clip's, else the behaviour's, else rest; then secondary."""
+    """Return the pose to draw: the clip's, else the behaviour's, else rest; then secondary.
+
+    Without a behaviour (and under a clip) the character's base stages (its relaxed stance)
+    fill what the pose leaves alone, as on the desk.
+    """
     from woz_app.character.character_stages import apply_stages, secondary_stages
 
     character = getattr(drawable, "character", None)
@@ -127,12 +151,17 @@ def _pose(drawable: object, path: Path | None, clip: str | None, time_s: float) 
 
 def _base_pose(drawable: object, path: Path | None, clip: str | None, time_s: float) -> Pose:
     """Return the clip's pose, else the character's behaviour's, else rest (no secondary)."""
+    from woz_app.character.character_stages import apply_stages, base_stages
     from woz_app.control.character_motion import behaviour_path, load_character_motion
+    from woz_app.motion import Pose
     from woz_app.render.loading import pose_for
 
     character = getattr(drawable, "character", None)
-    if clip is not None or character is None:
+    if character is None:
         return pose_for(drawable, clip, time_s)  # type: ignore[arg-type]
+    if clip is not None:
+        clip_pose = pose_for(drawable, clip, time_s)  # type: ignore[arg-type]
+        return apply_stages(clip_pose, time_s, base_stages(character))
     folder = path if path is not None and path.is_dir() else None
     if folder is None and path is None:
         from woz_app.render.character_mesh import bundled_character_path
@@ -140,7 +169,7 @@ def _base_pose(drawable: object, path: Path | None, clip: str | None, time_s: fl
         folder = bundled_character_path()
     behaviour = behaviour_path(character, folder)
     if behaviour is None:
-        return pose_for(drawable, None, time_s)  # type: ignore[arg-type]
+        return apply_stages(Pose.empty(), time_s, base_stages(character))
 
     def report(message: str) -> None:
         print(f"woz-app render: {message}", file=sys.stderr)

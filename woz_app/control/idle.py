@@ -2,7 +2,8 @@
 
 It is a :class:`~woz_app.motion.primitives.Procedural` motion, pure and random-access: the
 pose at ``t`` depends on ``t`` only.  Amplitudes are small (a few degrees) so that the character
-looks alive without drawing attention.
+looks alive without drawing attention.  The arms are left to the character's relaxed stance
+(:mod:`woz_app.character.relaxed_stance`, a base stage), which knows the skeleton's rest.
 """
 
 from __future__ import annotations
@@ -32,15 +33,12 @@ def _idle_pose(t: float, inputs: Mapping[str, SignalValue]) -> Pose:
     breath = math.sin(2 * math.pi * t / BREATH_PERIOD_S)
     sway = math.sin(2 * math.pi * t / SWAY_PERIOD_S)
     look = math.sin(2 * math.pi * t / HEAD_PERIOD_S + 1.1)
-    arm = 4.0 + 1.0 * breath
     return Pose.from_channels(
         rotations={
             "spine": _about((1.0, 0.0, 0.0), 1.2 * breath),
             "chest": _about((0.0, 0.0, 1.0), 1.5 * sway),
             "neck": _about((1.0, 0.0, 0.0), 2.0 + 1.0 * breath),
             "head": _about((0.0, 1.0, 0.0), 6.0 * look),
-            "leftUpperArm": _about((0.0, 0.0, 1.0), arm),
-            "rightUpperArm": _about((0.0, 0.0, 1.0), -arm),
         },
         root_position=(0.0, 0.0, 0.0),
         root_rotation=(0.0, 0.0, 0.0, 1.0),

@@ -51,7 +51,9 @@ class DeskWindow(QMainWindow):
         The character's heights, for the camera framings (default: the stand-in's).
     framing
         The desk view's initial framing (``conversation`` or ``full``); the participant
-        window always uses the conversational framing, straight from the front.
+        window always uses the conversational framing, straight from the front.  Both views
+        follow the character as it moves (until the wizard moves the desk camera by hand),
+        and warn once when nothing of it is in view.
     docks
         Further panels to dock (the living character's behaviours, floor, inputs and
         events); docks for the same area after the first are tabbed with it, each visible
@@ -93,8 +95,11 @@ class DeskWindow(QMainWindow):
         self.resize(1200, 760)
 
         self.view = CharacterView(drawable_factory, self.framing_camera(self.framing))
+        self.view.follow(self.figure, self.framing, DESK_YAW_DEG)
         self.setCentralWidget(self.view)
         loop.add_view(self.view)
+        loop.pose_hooks.append(self._on_frame)
+        self._out_of_view_reported: set[tuple[str, str]] = set()
 
         self.session_panel = SessionPanel(controller)
         self.session_panel.notes.setTabChangesFocus(True)  # keyboard alone: Tab leaves Notes
@@ -150,6 +155,7 @@ class DeskWindow(QMainWindow):
         self.view.gl_failed.connect(self._on_view_failed)
         self.view.draw_failed.connect(self._on_view_failed)
         self.view.gl_ready.connect(self._on_view_ready)
+        self.view.out_of_view.connect(lambda framing: self._on_out_of_view("desk view", framing))
         for message in controller.messages:
             self.messages.add_message(message)
 
@@ -236,7 +242,27 @@ class DeskWindow(QMainWindow):
         """Put the desk view's camera at ``framing`` (``conversation`` or ``full``)."""
         self.framing = Framing(framing)
         self.view.set_camera(self.framing_camera(self.framing))
+        self.view.follow(self.figure, self.framing, DESK_YAW_DEG)
         self.framing_actions[self.framing].setChecked(True)
+
+    def _on_frame(self, t: float, _pose: object) -> None:
+        """Hand the frame loop's time to the views that follow the character."""
+        self.view.set_frame_time(t)
+        if self.participant_window is not None:
+            self.participant_window.view.set_frame_time(t)
+
+    def _on_out_of_view(self, view: str, framing: str) -> None:
+        """Warn once per view and framing that the character cannot be seen."""
+        if (view, framing) in self._out_of_view_reported:
+            return
+        self._out_of_view_reported.add((view, framing))
+        self.controller.report(
+            Level.WARNING,
+            f"Nothing of the character is in view in the {view}'s {framing} framing: it "
+            "may be far from the origin, or its size or units may be wrong (see `woz-app "
+            "inspect`).",
+            "render",
+        )
 
     # ------------------------------------------------------------------ participant window
     def open_participant_window(self, screen_index: int = -1, full_screen: bool = True) -> None:
@@ -258,7 +284,10 @@ class DeskWindow(QMainWindow):
                 if screen is not None
                 else 16.0 / 9.0,
             )
-            window = ParticipantWindow(self._factory, camera)
+            window = ParticipantWindow(self._factory, camera, figure=self.figure)
+            window.view.out_of_view.connect(
+                lambda framing: self._on_out_of_view("participant window", framing)
+            )
             window.closed.connect(self._on_participant_closed)
             window.view.gl_failed.connect(self._on_view_failed)
             window.view.draw_failed.connect(self._on_view_failed)

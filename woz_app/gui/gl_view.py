@@ -8,6 +8,14 @@ the view's context current.  A view that cannot get a usable GL context (or whos
 fails to build) paints a dark red background and emits :attr:`CharacterView.gl_failed` with a
 message; a frame that fails to draw emits :attr:`CharacterView.draw_failed` once per distinct
 message, and the next frame is tried as usual.
+
+A view can *follow* a default framing (:meth:`CharacterView.follow`): after each frame's
+deformation a :class:`~woz_app.render.framing_tracker.FramingTracker` moves the camera with
+the character's hips, head and hands, driven by the frame times handed to
+:meth:`CharacterView.set_frame_time` (the desk passes the frame loop's).  Orbiting, panning
+or zooming with the mouse stops following (the wizard's camera stays as placed).  While
+following, a frame in which nothing of the character's bounds lies in the view frustum emits
+:attr:`CharacterView.out_of_view` once (again only after the character was back in view).
 """
 
 from __future__ import annotations
@@ -16,6 +24,7 @@ import logging
 import time
 from collections.abc import Callable
 
+import numpy as np
 from PySide6.QtCore import QPointF, Qt, Signal
 from PySide6.QtGui import QMouseEvent, QWheelEvent
 from PySide6.QtOpenGLWidgets import QOpenGLWidget
@@ -26,7 +35,13 @@ from woz_app.gui.surface import is_software_renderer
 from woz_app.motion import Pose
 from woz_app.render import OrbitCamera
 from woz_app.render.framebuffer import FramebufferRenderer
-from woz_app.render.scene import CharacterScene, Drawable
+from woz_app.render.framing import FigureHeights, Framing, box_in_view, character_box
+from woz_app.render.framing_tracker import (
+    FramingTracker,
+    drawable_points,
+    drawable_rest_points,
+)
+from woz_app.render.scene import CharacterScene, Drawable, root_matrix
 
 __all__ = ["CharacterView"]
 
@@ -56,6 +71,8 @@ class CharacterView(QOpenGLWidget):
     camera_changed = Signal()
     gl_ready = Signal(str)
     """GL and the scene are set up; the argument is ``"<GL version> / <renderer>"``."""
+    out_of_view = Signal(str)
+    """Nothing of the character is in view of the followed framing (its name)."""
 
     def __init__(
         self,
@@ -82,6 +99,10 @@ class CharacterView(QOpenGLWidget):
         self.sample_ms = 0.0
         self.samples = max(self.format().samples(), 0)
         """Multisampling the view asked for (0 = off)."""
+        self._follow: tuple[FigureHeights, Framing, float] | None = None
+        self._tracker: FramingTracker | None = None
+        self._frame_t: float | None = None
+        self._in_view = True
         self.setMinimumSize(320, 240)
         self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
 
@@ -118,6 +139,31 @@ class CharacterView(QOpenGLWidget):
             self._scene.set_camera(camera)
         self.camera_changed.emit()
         self.update()
+
+    @property
+    def following(self) -> Framing | None:
+        """The framing the camera follows, or ``None`` (a fixed or hand-placed camera)."""
+        return None if self._follow is None else self._follow[1]
+
+    @property
+    def tracker(self) -> FramingTracker | None:
+        """The tracker moving the camera (made at the first frame after :meth:`follow`)."""
+        return self._tracker
+
+    def follow(self, heights: FigureHeights, framing: Framing | str, yaw_deg: float) -> None:
+        """Move the camera with the character in ``framing`` from the next frame on."""
+        self._follow = (heights, Framing(framing), float(yaw_deg))
+        self._tracker = None
+        self._in_view = True
+
+    def stop_following(self) -> None:
+        """Keep the camera where it is from now on."""
+        self._follow = None
+        self._tracker = None
+
+    def set_frame_time(self, t: float) -> None:
+        """Set the time (seconds, the frame loop's clock) of the pose handed next."""
+        self._frame_t = float(t)
 
     def set_pose(self, pose: Pose, sample_ms: float = 0.0) -> None:
         """Show ``pose`` at the next paint (``sample_ms``: time spent producing it)."""
@@ -186,6 +232,7 @@ class CharacterView(QOpenGLWidget):
         try:
             if self._pose is not None:
                 self._scene.update(self._pose)
+                self._track(self._scene, self._pose)
             ratio = self.devicePixelRatioF()
             self._renderer.draw(
                 self._scene,
@@ -202,6 +249,31 @@ class CharacterView(QOpenGLWidget):
             return
         self._last_draw_error = None
         self.stats.add(start, (time.perf_counter() - start) * 1e3 + self.sample_ms)
+
+    def _track(self, scene: CharacterScene, pose: Pose) -> None:
+        """Move a following camera after this frame's deformation; check the view."""
+        if self._follow is None or self._frame_t is None:
+            return
+        heights, framing, yaw = self._follow
+        aspect = self.width() / max(self.height(), 1)
+        if self._tracker is None:
+            rest = drawable_rest_points(scene.drawable)
+            self._tracker = FramingTracker(heights, framing, rest=rest, yaw_deg=yaw, aspect=aspect)
+        tracker = self._tracker
+        tracker.set_view(aspect=aspect)
+        points = drawable_points(scene.drawable, pose, tracker.rest)
+        camera = tracker.update(self._frame_t, points)
+        self._camera = camera
+        scene.set_camera(camera)
+        world = root_matrix(pose)
+        if points is not None:  # the hips' displacement: root motion in the root or the hips
+            world = np.eye(4)
+            world[:3, 3] = np.subtract(points.root, tracker.rest.root)
+        box = character_box(scene.heights, world)  # the drawable's own measured bounds
+        seen = box_in_view(camera, box, aspect=aspect, pose=scene.scene.get_pose(scene.camera_node))
+        if not seen and self._in_view:
+            self.out_of_view.emit(framing.value)
+        self._in_view = seen
 
     def _fail(self, message: str) -> None:
         self._failure = message
@@ -236,8 +308,10 @@ class CharacterView(QOpenGLWidget):
         self._last_mouse = pos
         buttons = event.buttons()
         if buttons & Qt.MouseButton.LeftButton:
+            self.stop_following()
             self.set_camera(self._camera.orbited(dx, dy))
         elif buttons & (Qt.MouseButton.RightButton | Qt.MouseButton.MiddleButton):
+            self.stop_following()
             scale = self._camera.distance_m / max(self.height(), 1)
             self.set_camera(self._camera.panned(-dx * scale, dy * scale))
         event.accept()
@@ -250,5 +324,6 @@ class CharacterView(QOpenGLWidget):
     def wheelEvent(self, event: QWheelEvent) -> None:
         """Zoom: one notch (120 units) = 10 % closer or further."""
         if self._interactive:
+            self.stop_following()
             self.set_camera(self._camera.zoomed(event.angleDelta().y() / 120.0))
         event.accept()

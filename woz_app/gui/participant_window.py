@@ -10,6 +10,7 @@ from PySide6.QtWidgets import QVBoxLayout, QWidget
 
 from woz_app.gui.gl_view import CharacterView
 from woz_app.render import OrbitCamera
+from woz_app.render.framing import FigureHeights, Framing
 from woz_app.render.scene import Drawable
 
 __all__ = ["PARTICIPANT_CAMERA", "ParticipantWindow"]
@@ -24,7 +25,9 @@ class ParticipantWindow(QWidget):
     """A top-level window holding only a :class:`CharacterView` (no desk controls).
 
     ``camera``: the view's camera (the desk passes the character's conversational framing;
-    default :data:`PARTICIPANT_CAMERA`).
+    default :data:`PARTICIPANT_CAMERA`).  ``figure``: when given, the camera follows the
+    character in the conversational framing, straight from the front
+    (:meth:`~woz_app.gui.gl_view.CharacterView.follow`).
 
     Escape leaves full screen; closing emits :attr:`closed`.
     """
@@ -32,11 +35,17 @@ class ParticipantWindow(QWidget):
     closed = Signal()
 
     def __init__(
-        self, drawable_factory: Callable[[], Drawable], camera: OrbitCamera | None = None
+        self,
+        drawable_factory: Callable[[], Drawable],
+        camera: OrbitCamera | None = None,
+        *,
+        figure: FigureHeights | None = None,
     ) -> None:
         super().__init__(None, Qt.WindowType.Window)
         self.setWindowTitle("woz-app — participant view")
         self.view = CharacterView(drawable_factory, camera or PARTICIPANT_CAMERA, interactive=False)
+        if figure is not None:
+            self.view.follow(figure, Framing.CONVERSATION, 0.0)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.addWidget(self.view)

@@ -40,10 +40,11 @@ import pyrender
 from woz_app.character.animation import animated_state
 from woz_app.character.character_file import load_character
 from woz_app.character.deform import Deformer
-from woz_app.character.model import Character, Material
+from woz_app.character.model import Character, Material, Texture
 from woz_app.character.units import apply_units
 from woz_app.limits import Limits, current_limits
 from woz_app.motion import Pose
+from woz_app.render.toon import ToonMaterial
 
 __all__ = ["CharacterMesh", "bundled_character_path", "load_character_drawable"]
 
@@ -63,8 +64,9 @@ def bundled_character_path() -> Path | None:
     return None
 
 
-def _texture(material: Material) -> pyrender.Texture | None:
-    tex = material.base_color_texture
+def _texture(material: Material, other: Texture | None = None) -> pyrender.Texture | None:
+    """Decode the base colour texture (MASK cutoff baked in), or ``other`` as it is."""
+    tex = material.base_color_texture if other is None else other
     if tex is None:
         return None
     from PIL import Image
@@ -91,7 +93,7 @@ def _texture(material: Material) -> pyrender.Texture | None:
     except (OSError, ValueError, Image.DecompressionBombError) as exc:
         _log.warning("texture %s not decoded: %s", tex.name, exc)
         return None
-    if material.alpha_mode == "MASK":
+    if material.alpha_mode == "MASK" and other is None:
         # pyrender's shader has no alpha test: bake the cutoff into the texture (drawn as BLEND)
         alpha = rgba[..., 3].astype(np.float32) / 255.0 * material.base_color_factor[3]
         rgba = rgba.copy()
@@ -114,6 +116,8 @@ def _material(material: Material | None, with_uvs: bool) -> pyrender.MetallicRou
         else:
             mode = "OPAQUE" if factor[3] >= material.alpha_cutoff else "BLEND"
             factor = (factor[0], factor[1], factor[2], 1.0 if mode == "OPAQUE" else 0.0)
+    if material.mtoon is not None:
+        return toon_material(material, texture, factor, mode, with_uvs)
     return pyrender.MetallicRoughnessMaterial(
         name=material.name,
         baseColorFactor=factor,
@@ -128,14 +132,53 @@ def _material(material: Material | None, with_uvs: bool) -> pyrender.MetallicRou
     )
 
 
+def toon_material(
+    material: Material,
+    texture: pyrender.Texture | None,
+    factor: tuple[float, float, float, float],
+    mode: str,
+    with_uvs: bool,
+) -> ToonMaterial:
+    """Return the :class:`~woz_app.render.toon.ToonMaterial` of an MToon material.
+
+    ``texture``, ``factor`` and ``mode`` are the base texture and alpha as :func:`_material`
+    resolved them (MASK baked into the texture).  A shade texture with the base texture's
+    image is drawn from the base texture; another one is decoded separately.
+    """
+    mtoon = material.mtoon
+    assert mtoon is not None
+    shade = mtoon.shade_texture
+    base = material.base_color_texture
+    same = shade is not None and base is not None and (shade is base or shade.data == base.data)
+    shade_texture = (
+        _texture(material, shade) if with_uvs and shade is not None and not same else None
+    )
+    return ToonMaterial(
+        mtoon,
+        shade_texture=shade_texture,
+        shade_uses_base=same,
+        name=material.name,
+        baseColorFactor=factor,
+        baseColorTexture=texture,
+        metallicFactor=0.0,
+        roughnessFactor=1.0,
+        emissiveFactor=material.emissive_factor,
+        alphaMode=mode,
+        alphaCutoff=material.alpha_cutoff,
+        doubleSided=material.double_sided,
+        smooth=True,
+    )
+
+
 class _LastDeformation:
     """The last pose deformed by a shared :class:`Deformer` and its result (buffers it owns)."""
 
-    __slots__ = ("pose", "result")
+    __slots__ = ("globals", "pose", "result")
 
     def __init__(self) -> None:
         self.pose: Pose | None = None
         self.result: tuple[Any, Any] | None = None
+        self.globals: npt.NDArray[np.float64] | None = None
 
 
 class CharacterMesh:
@@ -152,6 +195,10 @@ class CharacterMesh:
         Another mesh of the same character (in another GL context, e.g. the participant
         window): both then use one :class:`Deformer`, and a pose already deformed for one view
         is not deformed again for the other (the views of a frame get the same Pose object).
+    outlines
+        Draw MToon outlines (inverted hulls, :meth:`_outline_hulls`).  Off by default: each
+        outlined material is one more draw a frame (about 0.6 ms of pyrender's Python per
+        draw on the 2-core test machine, plus its vertex upload).
 
     Attributes
     ----------
@@ -166,6 +213,7 @@ class CharacterMesh:
         clip: str | None = None,
         time_s: float = 0.0,
         share_with: CharacterMesh | None = None,
+        outlines: bool = False,
     ) -> None:
         # the character.toml ``scale`` override, if any, before anything reads the skeleton
         self.character = apply_units(character)
@@ -195,6 +243,8 @@ class CharacterMesh:
         self._prims = []
         self._nodes: list[pyrender.Node] = []
         prims = [self._merged_primitive(group, pos, nrm) for group in self._draw_groups()]
+        if outlines:
+            prims += self._outline_hulls()
         if prims:
             pmesh = pyrender.Mesh(prims, name=character.name or "character")
             self._nodes.append(pyrender.Node(name="character", mesh=pmesh, matrix=np.eye(4)))
@@ -262,10 +312,57 @@ class CharacterMesh:
         self._prims.append((primitive, row_index, host))
         return primitive
 
+    def _outline_hulls(self) -> list[pyrender.Primitive]:
+        """Inverted hulls for MToon outlines (:mod:`woz_app.render.toon`), one per outlined group.
+
+        Each shares its group's vertex rows and host array (so :meth:`update` uploads it
+        like the group) and reverses the triangles' winding, so back-face culling keeps the
+        side of the pushed-out hull that faces away from the viewer.
+        """
+        hulls: list[pyrender.Primitive] = []
+        for prim, rows, host in list(self._prims):
+            mat = prim.material
+            if not isinstance(mat, ToonMaterial) or mat.outline:
+                continue
+            if mat.mtoon.outline_width_mode == "none" or mat.mtoon.outline_width <= 0.0:
+                continue
+            hull = pyrender.Primitive(
+                positions=host[:, 0:3].copy(),
+                normals=host[:, 3:6].copy(),
+                texcoord_0=prim.texcoord_0,
+                color_0=prim.color_0,
+                indices=np.ascontiguousarray(prim.indices[:, ::-1]),
+                material=ToonMaterial(
+                    mat.mtoon,
+                    outline=True,
+                    name=f"{mat.name} outline",
+                    baseColorFactor=mat.baseColorFactor,
+                    baseColorTexture=mat.baseColorTexture,
+                    metallicFactor=0.0,
+                    roughnessFactor=1.0,
+                    alphaMode=mat.alphaMode,
+                    alphaCutoff=mat.alphaCutoff,
+                    doubleSided=False,
+                ),
+                mode=4,
+            )
+            self._prims.append((hull, rows, host))
+            hulls.append(hull)
+        return hulls
+
     @property
     def nodes(self) -> Sequence[pyrender.Node]:
         """One node holding every draw group, identity matrix (vertices are in character space)."""
         return self._nodes
+
+    @property
+    def last_globals(self) -> npt.NDArray[np.float64] | None:
+        """The last deformation's ``(n_nodes, 4, 4)`` character-space joint matrices.
+
+        For reading only; ``None`` before the first.  The framing's body points come from
+        here, so nothing is computed twice.
+        """
+        return self._last.globals
 
     @property
     def clip_names(self) -> list[str]:
@@ -277,7 +374,8 @@ class CharacterMesh:
     def clip_pose(self, name: str, time_s: float) -> Pose:
         """Return the pose of clip ``name`` at ``time_s`` seconds.
 
-        ``character.toml`` clips load through :func:`woz_app.character.clip_files.load_clip`;
+        ``character.toml`` clips load with their ``[clips]`` options through
+        :func:`woz_app.character.clip_files.load_character_clip`;
         the model's own animations are converted with every animated node as a channel
         (``joints="all"``), so they play on this skeleton as the file describes them.
 
@@ -295,9 +393,9 @@ class CharacterMesh:
             if clip is None:
                 files = self.character.settings.get("clips", {})
                 if name in files:
-                    from woz_app.character.clip_files import load_clip
+                    from woz_app.character.clip_files import load_character_clip
 
-                    clip = load_clip(files[name], target=self.character.skeleton)
+                    clip = load_character_clip(self.character, name)  # with its options
                 elif self.character.animation(name) is not None:
                     from woz_app.character.gltf_clips import animation_clip
 
@@ -318,15 +416,15 @@ class CharacterMesh:
             last = self._last
             if last.pose is not pose or last.result is None:
                 last.pose = pose
-                last.result = self.deformer.deform(
-                    skel.pose_globals(pose), self.deformer.target_weights(pose)
-                )
+                last.globals = skel.pose_globals(pose)
+                last.result = self.deformer.deform(last.globals, self.deformer.target_weights(pose))
             result: tuple[Any, Any] = last.result
             return result
         self._last.pose = None  # the shared buffers are about to hold another deformation
         base = self._base_local
         rot = skel.local_rotations(pose, base.rotations)
         globals_ = skel.global_matrices(type(base)(base.translations, rot, base.scales))
+        self._last.globals = globals_
         weights = self.deformer.target_weights(pose)
         if self._base_weights is not None:
             undefined = weights == self.deformer.default_weights
@@ -339,9 +437,12 @@ class CharacterMesh:
         pos, nrm = self._deform(pose)
         t1 = time.perf_counter()
         uploaded = False
+        written: set[int] = set()  # an outline hull shares its group's host array
         for prim, rows, host in self._prims:
-            host[:, 0:3] = pos[rows]
-            host[:, 3:6] = nrm[rows]
+            if id(host) not in written:
+                written.add(id(host))
+                host[:, 0:3] = pos[rows]
+                host[:, 3:6] = nrm[rows]
             buffers = getattr(prim, "_buffers", None)
             if buffers:
                 if not uploaded:

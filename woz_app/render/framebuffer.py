@@ -17,6 +17,7 @@ from pyrender.renderer import Renderer
 
 from woz_app.render.errors import RenderError
 from woz_app.render.scene import CharacterScene
+from woz_app.render.toon import install_toon
 
 __all__ = ["FramebufferRenderer"]
 
@@ -34,6 +35,7 @@ class FramebufferRenderer(Renderer):  # type: ignore[misc]
 
     def __init__(self, width_px: int, height_px: int, *, shadows: bool = False) -> None:
         super().__init__(width_px, height_px)
+        install_toon(self)  # MToon materials get the toon program
         self.target_fbo = 0
         self.flags = RenderFlags.SHADOWS_DIRECTIONAL if shadows else RenderFlags.NONE
         self.last_render_ms = 0.0

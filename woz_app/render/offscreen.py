@@ -19,6 +19,7 @@ from PIL import Image
 from woz_app.render.errors import RenderError
 from woz_app.render.frame_size import check_frame_size
 from woz_app.render.scene import CharacterScene
+from woz_app.render.toon import install_toon
 
 __all__ = ["OffscreenRenderer", "save_png"]
 
@@ -60,6 +61,7 @@ class OffscreenRenderer:
     def render(self, scene: CharacterScene) -> RGBImage:
         """Draw one frame of ``scene`` and return it as RGB."""
         scene.set_aspect(self.width_px, self.height_px)
+        install_toon(self._renderer._renderer)  # MToon materials (idempotent; re-created GL)
         color, _depth = self._renderer.render(scene.scene, flags=self._flags)
         image = np.asarray(color, dtype=np.uint8)[..., :3]
         if self.supersample > 1:

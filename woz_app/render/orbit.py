@@ -15,12 +15,27 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["OrbitCamera", "look_at"]
+__all__ = ["DISTANCE_RANGE_M", "OrbitCamera", "distance_range", "look_at"]
 
 FloatArray = npt.NDArray[np.float64]
 
 PITCH_LIMIT_DEG: Final = 85.0
 DISTANCE_RANGE_M: Final = (0.3, 30.0)
+"""Distance clamp (metres) for an adult of :data:`REFERENCE_HEIGHT_M`; others scale it."""
+REFERENCE_HEIGHT_M: Final = 1.7
+
+
+def distance_range(size_m: float) -> tuple[float, float]:
+    """Return the ``(closest, furthest)`` camera distance in metres for a character ``size_m`` tall.
+
+    :data:`DISTANCE_RANGE_M` scaled by ``size_m / 1.7``, so a 0.5 m and a 4 m character can be
+    zoomed as close and as far, relative to their size, as an adult.  A non-finite or
+    non-positive size gives :data:`DISTANCE_RANGE_M`; sizes are kept within 1 mm .. 10 km.
+    """
+    if not math.isfinite(size_m) or size_m <= 0.0:
+        return DISTANCE_RANGE_M
+    factor = min(max(size_m, 1e-3), 1e4) / REFERENCE_HEIGHT_M
+    return DISTANCE_RANGE_M[0] * factor, DISTANCE_RANGE_M[1] * factor
 
 
 def look_at(eye: npt.ArrayLike, target: npt.ArrayLike, up: npt.ArrayLike = (0, 1, 0)) -> FloatArray:
@@ -37,12 +52,12 @@ def look_at(eye: npt.ArrayLike, target: npt.ArrayLike, up: npt.ArrayLike = (0, 1
     if norm < 1e-9:
         raise ValueError("look_at: eye and target coincide")
     back = -forward / norm
-    right = np.cross(np.asarray(up, dtype=np.float64), back)
+    right = _cross(np.asarray(up, dtype=np.float64), back)
     rnorm = float(np.linalg.norm(right))
     if rnorm < 1e-9:
         raise ValueError("look_at: view direction is parallel to up")
     right /= rnorm
-    true_up = np.cross(back, right)
+    true_up = _cross(back, right)
     pose = np.eye(4)
     pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = right, true_up, back, e
     return pose
@@ -61,9 +76,12 @@ class OrbitCamera:
     pitch_deg
         Elevation, clamped to ±85°.
     distance_m
-        Distance from the target, clamped to ``[0.3, 30]`` m.
+        Distance from the target, clamped to ``distance_range_m``.
     yfov_deg
         Vertical field of view.
+    distance_range_m
+        ``(closest, furthest)`` distance in metres (default ``[0.3, 30]``, for an adult; the
+        framings pass :func:`distance_range` of the character's height).
     """
 
     target: tuple[float, float, float] = (0.0, 0.86, 0.0)
@@ -71,10 +89,11 @@ class OrbitCamera:
     pitch_deg: float = 6.0
     distance_m: float = 3.2
     yfov_deg: float = 35.0
+    distance_range_m: tuple[float, float] = DISTANCE_RANGE_M
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pitch_deg", _clamp(self.pitch_deg, PITCH_LIMIT_DEG))
-        lo, hi = DISTANCE_RANGE_M
+        lo, hi = self.distance_range_m
         object.__setattr__(self, "distance_m", min(max(self.distance_m, lo), hi))
 
     @property
@@ -112,6 +131,13 @@ class OrbitCamera:
         shift = pose[:3, 0] * dx_m + pose[:3, 1] * dy_m
         target = np.asarray(self.target) + shift
         return replace(self, target=(float(target[0]), float(target[1]), float(target[2])))
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Return the cross product of two 3-vectors (``np.cross`` is ten times slower here)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def _clamp(value: float, limit: float) -> float:

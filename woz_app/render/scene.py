@@ -31,7 +31,7 @@ import pyrender
 import trimesh
 
 from woz_app.motion import Pose
-from woz_app.render.framing import clip_planes, drawable_heights
+from woz_app.render.framing import FLOOR_EXTENT_M, clip_planes, drawable_heights
 from woz_app.render.orbit import OrbitCamera
 
 __all__ = [
@@ -39,6 +39,7 @@ __all__ = [
     "Drawable",
     "Lighting",
     "ensure_mesh_bounds",
+    "floor_side",
     "quat_matrix",
     "root_matrix",
 ]
@@ -84,9 +85,12 @@ class Lighting:
     """Soft three-point lighting: key (front left, high), fill (front right), rim (behind).
 
     The key is a directional light (the only one that casts shadows); fill and rim are point
-    lights 4 m from the character's chest, so they soften and outline without extra shadows.
-    Each entry is ``((yaw_deg, elevation_deg), intensity, rgb)``; directional intensity is in
-    lux-like pyrender units, point intensity in candela (falling off with distance²).
+    lights :attr:`POINT_DISTANCE_M` from the character's chest, so they soften and outline
+    without extra shadows.  Each entry is ``((yaw_deg, elevation_deg), intensity, rgb)``;
+    directional intensity is in lux-like pyrender units, point intensity in candela (falling
+    off with distance²).  The figures are for an adult of :data:`REFERENCE_HEIGHT_M`; another
+    size ``s`` moves the centre to ``s × CENTER / 1.7``, the point lights ``s / 1.7`` times as
+    far and their intensity ``(s / 1.7)²`` times as bright, so every character is lit alike.
     """
 
     KEY = ((-35.0, 42.0), 2.6, (1.0, 0.96, 0.9))
@@ -95,24 +99,48 @@ class Lighting:
     AMBIENT = (0.3, 0.31, 0.34)
     POINT_DISTANCE_M = 4.0
     CENTER = (0.0, 1.1, 0.0)
+    REFERENCE_HEIGHT_M = 1.7
 
     @staticmethod
-    def direction_pose(yaw_deg: float, elevation_deg: float, distance_m: float = 3.0) -> FloatArray:
-        """Pose of a light at (yaw, elevation) around :attr:`CENTER`, pointing at it."""
+    def scale_of(size_m: float) -> float:
+        """Return ``size_m / 1.7`` (1 for a non-finite or non-positive size; at least 1e-3)."""
+        if not np.isfinite(size_m) or size_m <= 0.0:
+            return 1.0
+        return max(float(size_m), 1e-3) / Lighting.REFERENCE_HEIGHT_M
+
+    @staticmethod
+    def direction_pose(
+        yaw_deg: float,
+        elevation_deg: float,
+        distance_m: float = 3.0,
+        center: tuple[float, float, float] | None = None,
+    ) -> FloatArray:
+        """Pose of a light at (yaw, elevation) around ``center`` (default :attr:`CENTER`)."""
         cam = OrbitCamera(
-            target=Lighting.CENTER, yaw_deg=yaw_deg, pitch_deg=elevation_deg, distance_m=distance_m
+            target=Lighting.CENTER if center is None else center,
+            yaw_deg=yaw_deg,
+            pitch_deg=elevation_deg,
+            distance_m=distance_m,
+            distance_range_m=(0.0, np.inf),
         )
         return cam.pose()
 
     @classmethod
-    def add_to(cls, scene: pyrender.Scene) -> None:
-        """Add the three lights to ``scene``."""
+    def add_to(
+        cls, scene: pyrender.Scene, size_m: float = 1.7, center_xz: tuple[float, float] = (0, 0)
+    ) -> None:
+        """Add the three lights to ``scene``, sized for a character ``size_m`` tall.
+
+        ``center_xz``: the character's horizontal centre in metres.
+        """
+        f = cls.scale_of(size_m)
+        center = (float(center_xz[0]), cls.CENTER[1] * f, float(center_xz[1]))
         (yaw, elev), intensity, color = cls.KEY
         key = pyrender.DirectionalLight(color=np.array(color), intensity=intensity)
-        scene.add(key, pose=cls.direction_pose(yaw, elev), name="key_light")
+        scene.add(key, pose=cls.direction_pose(yaw, elev, 3.0 * f, center), name="key_light")
         for name, ((yaw, elev), intensity, color) in (("fill", cls.FILL), ("rim", cls.RIM)):
-            light = pyrender.PointLight(color=np.array(color), intensity=intensity)
-            pose = cls.direction_pose(yaw, elev, cls.POINT_DISTANCE_M)
+            light = pyrender.PointLight(color=np.array(color), intensity=intensity * f * f)
+            pose = cls.direction_pose(yaw, elev, cls.POINT_DISTANCE_M * f, center)
             scene.add(light, pose=pose, name=f"{name}_light")
 
 
@@ -129,7 +157,10 @@ class CharacterScene:
         (:func:`~woz_app.render.framing.clip_planes`), so a 0.5 m and a 2.5 m character are
         both drawn unclipped.
     floor
-        Whether to draw the floor (a 8 m × 8 m slab, top at y = 0).
+        Whether to draw the floor (a slab with its top at y = 0, 16 m square, or wider for a
+        character over 1.7 m tall: :func:`floor_side`).  Lights and floor follow the
+        character's height too (:class:`Lighting`), so a 0.5 m and a 4 m character are lit
+        alike and stand on the floor.
     bg_color
         Background RGBA in ``[0, 1]``.
     """
@@ -145,16 +176,19 @@ class CharacterScene:
         self.drawable = drawable
         self.scene = pyrender.Scene(bg_color=np.array(bg_color), ambient_light=Lighting.AMBIENT)
         self._camera = camera or OrbitCamera()
-        self.size_m = drawable_heights(drawable).height_m
-        """The character's height in metres (what the clip planes follow)."""
+        heights = drawable_heights(drawable)
+        self.heights = heights
+        """The character's rest measurements (:class:`~woz_app.render.framing.FigureHeights`)."""
+        self.size_m = heights.height_m
+        """The character's height in metres (what the clip planes, lights and floor follow)."""
         near, far = clip_planes(self._camera.distance_m, self.size_m)
         self._pcam = pyrender.PerspectiveCamera(
             yfov=np.radians(self._camera.yfov_deg), znear=near, zfar=far
         )
         self.camera_node = self.scene.add(self._pcam, pose=self._camera.pose(), name="camera")
-        Lighting.add_to(self.scene)
+        Lighting.add_to(self.scene, self.size_m, (heights.center_x, heights.center_z))
         if floor:
-            self.scene.add(_floor_mesh(), name="floor")
+            self.scene.add(_floor_mesh(floor_side(self.size_m)), name="floor")
         self.character_node = pyrender.Node(name="character_root", matrix=np.eye(4))
         self.scene.add_node(self.character_node)
         for node in drawable.nodes:
@@ -198,9 +232,19 @@ def ensure_mesh_bounds(mesh: pyrender.Mesh) -> None:
         mesh._bounds = np.array([np.min(lows, axis=0), np.max(highs, axis=0)])
 
 
-def _floor_mesh() -> pyrender.Mesh:
-    slab = trimesh.creation.box(extents=(8.0, 0.02, 8.0))
-    slab.apply_translation((0.0, -0.01, 0.0))
+def floor_side(size_m: float) -> float:
+    """Side in metres of the floor slab under a character ``size_m`` tall.
+
+    :data:`~woz_app.render.framing.FLOOR_EXTENT_M` (16 m) for characters up to 1.7 m, growing
+    in proportion for taller ones (a 4 m character stands on a 37.6 m floor).
+    """
+    return FLOOR_EXTENT_M * max(1.0, Lighting.scale_of(size_m))
+
+
+def _floor_mesh(side_m: float = FLOOR_EXTENT_M) -> pyrender.Mesh:
+    thickness = 0.02 * min(1.0, side_m / FLOOR_EXTENT_M)
+    slab = trimesh.creation.box(extents=(side_m, thickness, side_m))
+    slab.apply_translation((0.0, -0.5 * thickness, 0.0))
     material = pyrender.MetallicRoughnessMaterial(
         baseColorFactor=(0.24, 0.25, 0.28, 1.0), metallicFactor=0.0, roughnessFactor=0.95
     )

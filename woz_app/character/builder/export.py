@@ -178,10 +178,11 @@ def _vrm(face_node: int, bone_nodes: dict[str, int]) -> dict[str, Any]:
                 float(REST["leftEye"][1] - REST["head"][1]),
                 float(REST["leftEye"][2] - REST["head"][2]),
             ],
-            "rangeMapHorizontalInner": {"inputMaxValue": 90.0, "outputScale": 10.0},
-            "rangeMapHorizontalOuter": {"inputMaxValue": 90.0, "outputScale": 10.0},
-            "rangeMapVerticalDown": {"inputMaxValue": 90.0, "outputScale": 10.0},
-            "rangeMapVerticalUp": {"inputMaxValue": 90.0, "outputScale": 10.0},
+            # identity maps over the gaze's own eye limits (behaviour.xml <Gaze>: 30° / 20°)
+            "rangeMapHorizontalInner": {"inputMaxValue": 30.0, "outputScale": 30.0},
+            "rangeMapHorizontalOuter": {"inputMaxValue": 30.0, "outputScale": 30.0},
+            "rangeMapVerticalDown": {"inputMaxValue": 20.0, "outputScale": 20.0},
+            "rangeMapVerticalUp": {"inputMaxValue": 20.0, "outputScale": 20.0},
         },
     }
 
