@@ -88,7 +88,8 @@ def _listed_clip(character: Character, name: str) -> Any:
     try:
         return load_character_clip(character, name)  # with its [clips] options
     except (WozError, OSError) as exc:
-        raise CharacterError(f"clip {name!r} ({src}): {exc}") from exc
+        where = "" if str(src) in str(exc) else f" ({src})"  # the message may name it already
+        raise CharacterError(f"clip {name!r}{where}: {exc}") from exc
 
 
 def clip_durations(character: Character) -> dict[str, float]:
