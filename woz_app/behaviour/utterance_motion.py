@@ -40,12 +40,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
 from woz_app.behaviour.utterance_library import Expression
 from woz_app.behaviour.viseme_map import VisemeMap
 from woz_app.errors import WozError
 from woz_app.motion import ClipData, Keyframes, Motion, Pose, quat
+from woz_app.motion.arrays import IntArray
 from woz_app.motion.ops import smoothstep
 from woz_app.motion.pose import BoolArray, ChannelLayout, FloatArray
 
@@ -65,8 +65,6 @@ DEFAULT_MOUTH_RELEASE_S = 0.1
 """How long the mouth takes to return to the base after the audio (s)."""
 DEFAULT_GESTURE_BLEND_S = 0.25
 """Blend into and out of a gesture clip (s; at most half the clip)."""
-
-IntArray = npt.NDArray[np.intp]
 
 
 class UtteranceError(WozError, ValueError):

@@ -8,8 +8,9 @@ per-call overhead.
 from __future__ import annotations
 
 import numpy as np
-import numpy.typing as npt
 from scipy.spatial.transform import Rotation
+
+from woz_app.motion.arrays import FloatArray, IntArray
 
 __all__ = [
     "FloatArray",
@@ -22,12 +23,6 @@ __all__ = [
     "quat_to_matrix3",
     "rotation_of",
 ]
-
-FloatArray = npt.NDArray[np.float64]
-"""A float64 array; shapes are stated where it is used."""
-
-IntArray = npt.NDArray[np.intp]
-"""An index array."""
 
 
 def quat_mul(a: FloatArray, b: FloatArray) -> FloatArray:

@@ -52,6 +52,7 @@ import numpy.typing as npt
 from scipy.ndimage import minimum_filter
 
 from woz_app.motion import ops, quat
+from woz_app.motion.arrays import IntArray
 from woz_app.motion.base import Motion, align_layouts
 from woz_app.motion.clip import ClipData
 from woz_app.motion.errors import MotionError
@@ -62,7 +63,6 @@ from woz_app.motion.pose import BoolArray, ChannelLayout, FloatArray, Pose
 __all__ = ["MotionGraph", "Transition", "find_transitions"]
 
 GraphMode = Literal["random", "event"]
-IntArray = npt.NDArray[np.int64]
 
 
 @dataclass(frozen=True)

@@ -28,9 +28,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
 from woz_app.motion import quat
+from woz_app.motion.arrays import IndexArray
 from woz_app.motion.base import Motion
 from woz_app.motion.clip import ClipData
 from woz_app.motion.errors import MotionError
@@ -40,8 +40,6 @@ from woz_app.motion.pose import BoolArray, ChannelLayout, FloatArray, Pose
 from woz_app.motion.signals import Signal, SignalLike, as_signal
 
 __all__ = ["PCA", "PCAModel", "karcher_mean", "sample_frames"]
-
-IndexArray = npt.NDArray[np.intp]
 
 
 def karcher_mean(q: FloatArray, iterations: int = 16, tol: float = 1e-10) -> FloatArray:

@@ -27,16 +27,12 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
+from woz_app.motion.arrays import BoolArray, FloatArray
 from woz_app.motion.errors import MotionError
 from woz_app.motion.names import EXPRESSION_PRESETS, HUMANOID_BONES
 
 __all__ = ["IDENTITY_QUAT", "BoolArray", "ChannelLayout", "FloatArray", "Pose"]
 
-FloatArray = npt.NDArray[np.float64]
-"""A float64 array; shapes are stated where it is used."""
-
-BoolArray = npt.NDArray[np.bool_]
-"""A boolean array; shapes are stated where it is used."""
 
 IDENTITY_QUAT: Final = np.array([0.0, 0.0, 0.0, 1.0])
 """The identity rotation in ``(x, y, z, w)`` order.  Do not modify."""

@@ -18,7 +18,8 @@ import pyrender
 import trimesh
 
 from woz_app.motion import Pose
-from woz_app.render.scene import FloatArray, quat_matrix
+from woz_app.motion.arrays import FloatArray
+from woz_app.render.scene import quat_matrix
 
 __all__ = ["PrimitiveFigure"]
 

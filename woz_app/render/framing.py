@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from woz_app.motion.arrays import FloatArray
 from woz_app.render.orbit import OrbitCamera, distance_range
 
 __all__ = [
@@ -42,7 +43,6 @@ __all__ = [
     "span_camera",
 ]
 
-FloatArray = npt.NDArray[np.float64]
 
 YFOV_DEG = 30.0
 DESK_YAW_DEG = 12.0

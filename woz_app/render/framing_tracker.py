@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from woz_app.motion.arrays import FloatArray
 from woz_app.render.framing import (
     MARGIN_FRACTION,
     YFOV_DEG,
@@ -58,7 +59,6 @@ __all__ = [
     "view_warning",
 ]
 
-FloatArray = npt.NDArray[np.float64]
 Vec3 = tuple[float, float, float]
 
 DEAD_ZONE_FRACTION = 0.03

@@ -15,9 +15,10 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
+from woz_app.motion.arrays import FloatArray
+
 __all__ = ["DISTANCE_RANGE_M", "OrbitCamera", "distance_range", "look_at"]
 
-FloatArray = npt.NDArray[np.float64]
 
 PITCH_LIMIT_DEG: Final = 85.0
 DISTANCE_RANGE_M: Final = (0.3, 30.0)

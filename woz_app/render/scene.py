@@ -31,6 +31,7 @@ import pyrender
 import trimesh
 
 from woz_app.motion import Pose
+from woz_app.motion.arrays import FloatArray
 from woz_app.render.framing import FLOOR_EXTENT_M, clip_planes, drawable_heights
 from woz_app.render.orbit import OrbitCamera
 
@@ -43,8 +44,6 @@ __all__ = [
     "quat_matrix",
     "root_matrix",
 ]
-
-FloatArray = npt.NDArray[np.float64]
 
 
 @runtime_checkable
