@@ -263,12 +263,9 @@ def resolve_character(character: Path | None) -> Path | None:
     """Return the character path to use: the given one, else the bundled character's folder."""
     if character is not None:
         return character
-    try:
-        from woz_app.render.character_mesh import bundled_character_path
-    except ImportError:
-        return None
-    found: Path | None = bundled_character_path()
-    return found
+    from woz_app.character.bundled import bundled_character_path
+
+    return bundled_character_path()
 
 
 def character_behaviour(character: Path | None) -> Path | None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from woz_app.character.builder.assemble import build_pieces
-from woz_app.character.builder.head import MOUTH_HALF_WIDTH, MOUTH_Y
+from tools.character_builder.assemble import build_pieces
+from tools.character_builder.head import MOUTH_HALF_WIDTH, MOUTH_Y
 
 pytestmark = pytest.mark.slow
 
@@ -77,8 +77,8 @@ def test_normals_are_unit_and_smooth(pieces, name):
 
 def test_skin_weights_blend_over_the_joints(pieces):
     """Vertices near the elbow mix upper and lower arm (no hard seam, no candy wrapper)."""
-    from woz_app.character.builder.rig import REST
-    from woz_app.character.builder.weights import BONE_INDEX
+    from tools.character_builder.rig import REST
+    from tools.character_builder.weights import BONE_INDEX
 
     sweater = pieces["sweater"]
     p = sweater.geometry.positions
@@ -91,8 +91,8 @@ def test_skin_weights_blend_over_the_joints(pieces):
 
 
 def _sphere_mesh():
-    from woz_app.character.builder.mesher import mesh_sdf
-    from woz_app.character.builder.sdf import sphere
+    from tools.character_builder.mesher import mesh_sdf
+    from tools.character_builder.sdf import sphere
 
     axis = np.linspace(-0.012, 0.012, 13)
     return mesh_sdf(sphere((0.0, 0.0, 0.0), 0.009), axis, axis, axis), sphere((0, 0, 0), 0.009)
@@ -100,7 +100,7 @@ def _sphere_mesh():
 
 @pytest.mark.parametrize("share", [0.0, 0.1, 0.5, 1.0])
 def test_refining_faces_keeps_a_closed_surface_closed_and_outward(share):
-    from woz_app.character.builder.meshops import refine_faces
+    from tools.character_builder.meshops import refine_faces
 
     m, field = _sphere_mesh()
     marked = m.positions[m.faces].mean(axis=1)[:, 0] < -0.009 + 0.018 * share
@@ -118,7 +118,7 @@ def test_refining_faces_keeps_a_closed_surface_closed_and_outward(share):
 
 
 def test_the_border_loop_follows_the_winding_and_refuses_closed_meshes():
-    from woz_app.character.builder.meshops import boundary_loop
+    from tools.character_builder.meshops import boundary_loop
 
     m, _ = _sphere_mesh()
     with pytest.raises(ValueError, match="no open border"):

@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from woz_app.character.builder.clips import BASE, CLIPS
-from woz_app.character.builder.files import VISEME_MAP
-from woz_app.character.builder.head import EYE_RADIUS, MOUTH_HALF_WIDTH, MOUTH_Y
-from woz_app.character.builder.kinematics import forward
-from woz_app.character.builder.rig import REST
+from tools.character_builder.clips import BASE, CLIPS
+from tools.character_builder.files import VISEME_MAP
+from tools.character_builder.head import EYE_RADIUS, MOUTH_HALF_WIDTH, MOUTH_Y
+from tools.character_builder.kinematics import forward
+from tools.character_builder.rig import REST
 from woz_app.motion import Pose
 from woz_app.motion.clip import load_clip_json
 from woz_app.motion.names import HUMANOID_BONES, VISEMES

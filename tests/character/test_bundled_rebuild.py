@@ -186,7 +186,7 @@ def assert_glb_equivalent(built: Path, committed: Path) -> None:
 
 @pytest.fixture(scope="module")
 def fresh_builds(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    from woz_app.character.builder import build_character
+    from tools.character_builder import build_character
 
     first = tmp_path_factory.mktemp("build1")
     second = tmp_path_factory.mktemp("build2")

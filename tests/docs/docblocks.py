@@ -185,12 +185,13 @@ def make_workspace(folder: Path) -> Path:
     """Make ``folder`` look like the repository root to the documented commands; return it.
 
     The bundled characters and utterance libraries, the tests (their data, and
-    ``tests.docs.limits_table`` for ``python -m``) and uv's folder are linked; the docs, README
+    ``tests.docs.limits_table`` for ``python -m``), the offline tools (``python -m
+    tools.character_builder``) and uv's folder are linked; the docs, README
     and project files are copied, so commands that rewrite or add to them change the copies
     only.
     """
     folder.mkdir(parents=True, exist_ok=True)
-    for name in ("characters", "utterances", "scenarios", "tests", ".tools"):
+    for name in ("characters", "utterances", "scenarios", "tests", "tools", ".tools"):
         if (REPO_ROOT / name).exists():
             (folder / name).symlink_to(REPO_ROOT / name, target_is_directory=True)
     shutil.copytree(REPO_ROOT / "docs", folder / "docs")

@@ -83,7 +83,7 @@ def _marks(command: Command) -> list[pytest.MarkDecorator]:
         words[:3] == ["woz-app", "bench", "render"] and "--no-gl" not in argv
     ):
         marks.append(pytest.mark.gl)
-    if words[:3] == ["python", "-m", "woz_app.character.builder"] or words[1:2] == ["bench"]:
+    if words[:3] == ["python", "-m", "tools.character_builder"] or words[1:2] == ["bench"]:
         marks.append(pytest.mark.slow)
     return marks
 

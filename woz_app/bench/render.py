@@ -119,8 +119,8 @@ def _scaled(out: dict[str, Any], prefix: str, character: Any, frames: int) -> No
 
 def measure(path: Path | None, frames: int, size: tuple[int, int], gl: bool) -> dict[str, Any]:
     """Run the benchmark; return the result dictionary."""
+    from woz_app.character.bundled import bundled_character_path
     from woz_app.character.character_file import load_character
-    from woz_app.render.character_mesh import bundled_character_path
 
     path = path or bundled_character_path()
     if path is None:

@@ -18,6 +18,6 @@ Modules (loading and deformation side):
 * ``character_file``: ``character.toml`` and :func:`load_character`.
 
 Clips (BVH, glTF/VRMA animations → ``ClipData``) live in ``bvh``, ``bvh_clip``,
-``gltf_clips``, ``vrma``, ``clip_files``, ``retarget`` and ``fitting``; the bundled character's
-builder in ``builder``.
+``gltf_clips``, ``vrma``, ``clip_files``, ``retarget`` and ``fitting``; where the bundled
+character lives in ``bundled`` (its builder is ``tools/character_builder``, outside the wheel).
 """

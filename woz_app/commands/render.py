@@ -164,7 +164,7 @@ def _base_pose(drawable: object, path: Path | None, clip: str | None, time_s: fl
         return apply_stages(clip_pose, time_s, base_stages(character))
     folder = path if path is not None and path.is_dir() else None
     if folder is None and path is None:
-        from woz_app.render.character_mesh import bundled_character_path
+        from woz_app.character.bundled import bundled_character_path
 
         folder = bundled_character_path()
     behaviour = behaviour_path(character, folder)

@@ -38,6 +38,7 @@ import numpy.typing as npt
 import pyrender
 
 from woz_app.character.animation import animated_state
+from woz_app.character.bundled import bundled_character_path
 from woz_app.character.character_file import load_character
 from woz_app.character.deform import Deformer
 from woz_app.character.model import Character, Material, Texture
@@ -49,19 +50,6 @@ from woz_app.render.toon import ToonMaterial
 __all__ = ["CharacterMesh", "bundled_character_path", "load_character_drawable"]
 
 _log = logging.getLogger(__name__)
-
-
-def bundled_character_path() -> Path | None:
-    """Return the first character folder under the repository's ``characters/``, or ``None``."""
-    root = Path(__file__).resolve().parents[2] / "characters"
-    if not root.is_dir():
-        return None
-    for folder in sorted(p for p in root.iterdir() if p.is_dir()):
-        if (folder / "character.toml").is_file() or any(
-            f.suffix.lower() in (".glb", ".gltf", ".vrm") for f in folder.iterdir()
-        ):
-            return folder
-    return None
 
 
 def _texture(material: Material, other: Texture | None = None) -> pyrender.Texture | None:

@@ -1,10 +1,10 @@
-"""``python -m woz_app.character.builder [OUT_DIR]`` (default ``characters/ada``)."""
+"""``python -m tools.character_builder [OUT_DIR]`` (default ``characters/ada``)."""
 
 from __future__ import annotations
 
 import sys
 
-from woz_app.character.builder import build_character
+from tools.character_builder import build_character
 
 
 def main(argv: list[str]) -> int:

@@ -7,8 +7,8 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.builder.mesher import TriMesh, gradient
-from woz_app.character.builder.sdf import SDF
+from tools.character_builder.mesher import TriMesh, gradient
+from tools.character_builder.sdf import SDF
 from woz_app.motion.pose import FloatArray
 
 __all__ = ["boundary_loop", "boundary_vertices", "mirror_x", "refine_faces", "snap_border"]

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.builder.head import EYE_RADIUS
-from woz_app.character.builder.mesher import TriMesh, gradient
-from woz_app.character.builder.sdf import SDF
+from tools.character_builder.head import EYE_RADIUS
+from tools.character_builder.mesher import TriMesh, gradient
+from tools.character_builder.sdf import SDF
 from woz_app.motion.pose import FloatArray
 
 __all__ = ["LID_GAP", "EyeParts", "eye_parts", "tuck_lids", "vertex_normals"]

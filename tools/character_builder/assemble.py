@@ -7,19 +7,19 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.builder import bands, body, face, head, mouth, teeth, tongue
-from woz_app.character.builder.eyes import eye_parts, tuck_lids, vertex_normals
-from woz_app.character.builder.materials import MATERIALS, srgb
-from woz_app.character.builder.mesher import RadialWarp, TriMesh, gradient, mesh_sdf
-from woz_app.character.builder.meshops import (
+from tools.character_builder import bands, body, face, head, mouth, teeth, tongue
+from tools.character_builder.eyes import eye_parts, tuck_lids, vertex_normals
+from tools.character_builder.materials import MATERIALS, srgb
+from tools.character_builder.mesher import RadialWarp, TriMesh, gradient, mesh_sdf
+from tools.character_builder.meshops import (
     boundary_loop,
     boundary_vertices,
     mirror_x,
     refine_faces,
     snap_border,
 )
-from woz_app.character.builder.rig import BONES, REST
-from woz_app.character.builder.weights import BONE_INDEX, finalise, labelled_weights
+from tools.character_builder.rig import BONES, REST
+from tools.character_builder.weights import BONE_INDEX, finalise, labelled_weights
 from woz_app.motion.pose import FloatArray
 
 __all__ = ["Piece", "build_pieces"]

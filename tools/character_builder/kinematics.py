@@ -12,7 +12,7 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.spatial.transform import Rotation as R
 
-from woz_app.character.builder.rig import BONES, PARENT, REST
+from tools.character_builder.rig import BONES, PARENT, REST
 from woz_app.motion.pose import FloatArray
 
 __all__ = ["forward", "leg_ik", "min_arc"]

@@ -18,7 +18,7 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.builder.head import MOUTH_Y
+from tools.character_builder.head import MOUTH_Y
 from woz_app.motion.pose import FloatArray
 
 __all__ = ["CAVITY_RINGS", "LIP_RINGS", "MouthBag", "mouth_bag"]
@@ -67,7 +67,7 @@ class MouthBag:
     ``n ..``; ``lips`` marks the triangles of the inner lips (the others are the cavity).
     ``ring`` is each new vertex's ring (1 .. :data:`CAVITY_RINGS`, the pole
     ``CAVITY_RINGS + 1``); ``shade`` its brightness (0..1); ``jaw`` its share of the jaw and
-    ``up`` its share of the upper lip (see :func:`woz_app.character.builder.face.field_deltas`).
+    ``up`` its share of the upper lip (see :func:`tools.character_builder.face.field_deltas`).
     """
 
     positions: FloatArray

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation as R
 
-from woz_app.character.builder.kinematics import forward, leg_ik, min_arc
-from woz_app.character.builder.rig import REST
+from tools.character_builder.kinematics import forward, leg_ik, min_arc
+from tools.character_builder.rig import REST
 
 __all__ = ["BASE", "CLIPS", "base_rotations", "clip_documents"]
 

@@ -15,8 +15,8 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.builder.rig import BONES, PARENT, children, segment
-from woz_app.character.builder.sdf import SDF
+from tools.character_builder.rig import BONES, PARENT, children, segment
+from tools.character_builder.sdf import SDF
 from woz_app.motion.pose import FloatArray
 
 __all__ = ["BONE_INDEX", "finalise", "labelled_weights", "segment_distance"]

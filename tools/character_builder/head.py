@@ -2,8 +2,8 @@
 
 Landmarks (metres, world space; eyes at y = 1.578, mouth at 1.509, chin at about 1.458,
 crown of the hair at about 1.70) follow adult female proportions.  Eye pits are hollowed for
-separate eyeballs and lids (:mod:`woz_app.character.builder.eyes`); the mouth slit is cut
-after meshing (:mod:`woz_app.character.builder.face`).
+separate eyeballs and lids (:mod:`tools.character_builder.eyes`); the mouth slit is cut
+after meshing (:mod:`tools.character_builder.face`).
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.builder import sdf as S
-from woz_app.character.builder.body import Part, squashed
-from woz_app.character.builder.mesher import graded_axis
-from woz_app.character.builder.rig import REST
+from tools.character_builder import sdf as S
+from tools.character_builder.body import Part, squashed
+from tools.character_builder.mesher import graded_axis
+from tools.character_builder.rig import REST
 from woz_app.motion.pose import FloatArray
 
 __all__ = [

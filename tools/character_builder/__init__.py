@@ -1,6 +1,6 @@
 """The builder of the bundled character (``characters/ada``), from code only.
 
-``python -m woz_app.character.builder [OUT_DIR]`` writes ``ada.glb`` (VRM 1.0), its
+``python -m tools.character_builder [OUT_DIR]`` writes ``ada.glb`` (VRM 1.0), its
 ``character.toml``, ``behaviour.xml`` and ``clips/*.clip.json``.  The body is modelled as
 signed distance fields (smooth unions of ellipsoids and round cones), meshed by surface nets
 with gradient normals (finer round the lips); eyes, lids, brows, teeth, gums and the tongue are
@@ -14,11 +14,11 @@ import json
 import logging
 from pathlib import Path
 
-from woz_app.character.builder.assemble import build_pieces
-from woz_app.character.builder.clips import clip_documents
-from woz_app.character.builder.export import CHARACTER_NAME, to_glb
-from woz_app.character.builder.face import MORPHS
-from woz_app.character.builder.files import behaviour_xml, character_toml, readme
+from tools.character_builder.assemble import build_pieces
+from tools.character_builder.clips import clip_documents
+from tools.character_builder.export import CHARACTER_NAME, to_glb
+from tools.character_builder.face import MORPHS
+from tools.character_builder.files import behaviour_xml, character_toml, readme
 
 __all__ = ["build_character"]
 

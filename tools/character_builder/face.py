@@ -13,11 +13,11 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.builder import sdf as S
-from woz_app.character.builder.eyes import vertex_normals
-from woz_app.character.builder.head import MOUTH_HALF_WIDTH, MOUTH_Y
-from woz_app.character.builder.mesher import TriMesh, gradient
-from woz_app.character.builder.rig import REST
+from tools.character_builder import sdf as S
+from tools.character_builder.eyes import vertex_normals
+from tools.character_builder.head import MOUTH_HALF_WIDTH, MOUTH_Y
+from tools.character_builder.mesher import TriMesh, gradient
+from tools.character_builder.rig import REST
 from woz_app.motion.pose import FloatArray
 
 __all__ = [
@@ -59,7 +59,7 @@ MORPHS: Final[tuple[str, ...]] = (
 """Morph target names, in target order (VRM presets first, then custom)."""
 
 TONGUE_MORPHS: Final[tuple[str, ...]] = ("tongueOut", "tongueUp")
-"""Morphs that move only the tongue (:mod:`woz_app.character.builder.tongue`)."""
+"""Morphs that move only the tongue (:mod:`tools.character_builder.tongue`)."""
 
 JAW_DEG: Final[dict[str, float]] = {
     "aa": 13.0,

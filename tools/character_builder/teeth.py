@@ -20,9 +20,9 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.builder.eyes import vertex_normals
-from woz_app.character.builder.head import MOUTH_Y
-from woz_app.character.builder.mesher import TriMesh
+from tools.character_builder.eyes import vertex_normals
+from tools.character_builder.head import MOUTH_Y
+from tools.character_builder.mesher import TriMesh
 from woz_app.motion.pose import FloatArray
 
 __all__ = ["ARCHES", "Arch", "TeethSet", "Tooth", "teeth_set"]

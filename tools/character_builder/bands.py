@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from woz_app.character.builder.eyes import vertex_normals
-from woz_app.character.builder.mesher import TriMesh
-from woz_app.character.builder.sdf import SDF
+from tools.character_builder.eyes import vertex_normals
+from tools.character_builder.mesher import TriMesh
+from tools.character_builder.sdf import SDF
 from woz_app.motion.pose import FloatArray
 
 __all__ = ["neck_ring", "ring_tube", "section_ring"]

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.builder import sdf as S
-from woz_app.character.builder.rig import REST
+from tools.character_builder import sdf as S
+from tools.character_builder.rig import REST
 from woz_app.motion.pose import FloatArray
 
 __all__ = ["Part", "hand_part", "shoe_part", "squashed", "sweater_part", "trousers_part"]
@@ -200,7 +200,7 @@ def shoe_part() -> Part:
 
 
 def _finger(name: str, radii: tuple[float, float, float, float]) -> list[tuple[str, S.SDF]]:
-    from woz_app.character.builder.rig import END
+    from tools.character_builder.rig import END
 
     segs = (
         ("Metacarpal", "Proximal", "Distal")

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.builder.sdf import SDF
+from tools.character_builder.sdf import SDF
 from woz_app.motion.pose import FloatArray
 
 __all__ = ["RadialWarp", "TriMesh", "Warp", "graded_axis", "gradient", "mesh_sdf"]

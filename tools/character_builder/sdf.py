@@ -2,7 +2,7 @@
 
 Every shape is a function ``(n, 3) points (metres) -> (n,) signed distance`` (negative inside).
 Smooth unions (polynomial smooth-min) join body parts without seams; the surfaces are then meshed
-by :mod:`woz_app.character.builder.mesher`.  Distances after smooth operations are approximate,
+by :mod:`tools.character_builder.mesher`.  Distances after smooth operations are approximate,
 which is fine: only the zero level set and its gradient are used.
 """
 
