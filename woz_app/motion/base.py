@@ -23,7 +23,7 @@ import math
 import weakref
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from woz_app.motion.node import Node
 from woz_app.motion.pose import ChannelLayout, Pose
@@ -31,7 +31,15 @@ from woz_app.motion.pose import ChannelLayout, Pose
 if TYPE_CHECKING:
     from woz_app.motion.signals import Signal
 
-__all__ = ["Motion", "align_layouts"]
+__all__ = ["Motion", "SamplePlan", "align_layouts"]
+
+
+class SamplePlan(Protocol):
+    """A compiled evaluation of one motion tree (:mod:`woz_app.motion.plan`)."""
+
+    def sample_one(self, t: float) -> Pose:
+        """Return the pose the tree gives at local time ``t`` seconds."""
+        ...
 
 
 class Motion(Node, ABC):
@@ -50,6 +58,9 @@ class Motion(Node, ABC):
     layout: ChannelLayout
     name: str | None = None
     _parents: list[weakref.ref[Motion]] | None = None
+    _plan: SamplePlan | None = None
+    """The compiled plan that samples this subtree, set by :func:`woz_app.motion.plan.compile`;
+    motion kinds the compiler handles hand their ``sample`` to it when it is set."""
 
     @property
     @abstractmethod
@@ -92,6 +103,7 @@ class Motion(Node, ABC):
         if layout is self.layout:
             return
         self.layout = layout
+        self._plan = None
         self._layout_changed()
         for child in self.children:
             child.set_layout(layout)

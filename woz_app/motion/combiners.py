@@ -73,6 +73,8 @@ class Add(_Combiner):
 
     def sample(self, t: float) -> Pose:
         """Return ``c_1(t) + c_2(t) + …``."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         kids = self._children
         pose = kids[0].sample(t)
         for c in kids[1:]:
@@ -88,6 +90,8 @@ class Subtract(_Combiner):
 
     def sample(self, t: float) -> Pose:
         """Return ``a(t) − b(t)``."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         a, b = self._children
         return ops.subtract(a.sample(t), b.sample(t))
 
@@ -100,6 +104,8 @@ class Override(_Combiner):
 
     def sample(self, t: float) -> Pose:
         """Return the first child's channels, filled in by the later children."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         kids = self._children
         pose = kids[-1].sample(t)
         for c in reversed(kids[:-1]):
@@ -128,6 +134,8 @@ class Blend(_Combiner):
 
     def sample(self, t: float) -> Pose:
         """Return ``blend(a(t), b(t), clamp(weight(t), 0, 1))``."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         a, b = self._children
         c = self.weight.constant
         w = self.weight.value(t) if c is None else c
@@ -158,6 +166,8 @@ class MultiBlend(_Combiner):
 
     def sample(self, t: float) -> Pose:
         """Return the normalised weighted blend of the children at ``t``."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         poses = [c.sample(t) for c in self._children]
         if len(poses) == 1:
             return poses[0]

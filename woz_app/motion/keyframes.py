@@ -269,6 +269,8 @@ class Keyframes(Motion):
 
     def sample(self, t: float) -> Pose:
         """Return the pose at clip time ``t`` (keys hold outside their range)."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         flat = self._sampler(t)
         root_rot: FloatArray | None = None
         nj = self._n_joint_tracks

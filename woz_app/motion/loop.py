@@ -119,6 +119,8 @@ class Loop(Switcher):
     # ------------------------------------------------------------------ sampling
     def sample(self, t: float) -> Pose:
         """Return the pose at ``t`` (see the module docstring for the two modes)."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         if not self._pure:
             return super().sample(t)
         d, period = self._shape()

@@ -63,6 +63,8 @@ class Zero(Motion):
 
     def sample(self, t: float) -> Pose:
         """Return the rest pose (the same object every time)."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         del t
         return self._pose
 

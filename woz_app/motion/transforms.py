@@ -93,6 +93,8 @@ class TimeScale(_Filter):
 
     def sample(self, t: float) -> Pose:
         """Return ``m(factor · t)``."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         return self.child.sample(t * self.factor)
 
     def child_time(self, child: Motion, t: float) -> float:
@@ -140,6 +142,8 @@ class TimeOffset(_Filter):
 
     def sample(self, t: float) -> Pose:
         """Return ``m(t − offset)``."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         return self.child.sample(t - self.offset)
 
     def child_time(self, child: Motion, t: float) -> float:
@@ -179,6 +183,8 @@ class SubMotion(_Filter):
 
     def sample(self, t: float) -> Pose:
         """Return ``m(start + t)`` with ``t`` clamped to the window."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         d = self.end - self.start
         tc = 0.0 if t < 0.0 else (d if t > d else t)
         return self.child.sample(self.start + tc)
@@ -202,6 +208,8 @@ class Scale(_Filter):
 
     def sample(self, t: float) -> Pose:
         """Return the child's pose scaled by ``factor``."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         return ops.scale(self.child.sample(t), self.factor)
 
 
@@ -251,6 +259,8 @@ class Mask(_Filter):
 
     def sample(self, t: float) -> Pose:
         """Return the child's pose restricted to the kept channels."""
+        if self._plan is not None:
+            return self._plan.sample_one(t)
         p = self.child.sample(t)
         src, jm, changed = self._cache_j
         if src is not p.joint_mask:
