@@ -381,7 +381,7 @@ def build_desk(
         else None,
         behaviour=behaviour,
         utterances=library,
-        seed=options.seed,
+        seed=loaded.seed if loaded is not None else options.seed,  # the seed actually used
     )
     controller = DeskController(config, session_clock or SessionClock(), wall_clock)
     for text in messages:

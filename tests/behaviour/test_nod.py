@@ -395,6 +395,7 @@ def test_the_tag_takes_ada_nod_clip() -> None:
         '<Nod name="nodding" joints="head" probability="1">'
         '<Keyframes src="clips/nod_small.clip.json"/></Nod></Add>',
         log,
+        seed=0,  # the nods are random: an explicit seed makes the count reproducible
     )
     beh.feed(PARTICIPANT_SPEAKING, 0.0, 1.0)
     for k in range(round(10 * FPS)):

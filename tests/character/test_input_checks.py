@@ -26,10 +26,10 @@ from woz_app.character.container import GltfDocument
 from woz_app.character.errors import CharacterError
 from woz_app.character.gltf import _guess, load_model
 from woz_app.character.humanoid import _mapped_ancestors, guess_humanoid
-from woz_app.character.quat import rotation_of
 from woz_app.character.skeleton import Skeleton, node_depths
 from woz_app.errors import InputLimitError
 from woz_app.limits import Limits, use_limits
+from woz_app.motion import quat
 
 NAMES = [
     "Hips", "Spine", "Spine1", "Chest", "Neck", "Head", "LeftUpLeg", "LeftLeg", "LeftFoot",
@@ -210,7 +210,7 @@ def test_strided_accessors_equal_a_per_element_decoding(
     ],
 )
 def test_degenerate_matrices_still_have_a_rotation(matrix: np.ndarray) -> None:
-    q = rotation_of(matrix)
+    q = quat.rotation_of(matrix)
     assert np.all(np.isfinite(q)) and np.isclose(np.linalg.norm(q), 1.0)
 
 

@@ -16,7 +16,6 @@ from woz_app.character.character_file import load_character
 from woz_app.character.gltf import load_model
 from woz_app.character.model import Character
 from woz_app.character.pose_stages import StagedMotion
-from woz_app.character.quat import quat_mul, quat_to_matrix3
 from woz_app.character.relaxed_stance import (
     RelaxedStanceStage,
     arm_drop_deg,
@@ -24,6 +23,7 @@ from woz_app.character.relaxed_stance import (
     relaxed_stance_stages,
 )
 from woz_app.character.skeleton import Skeleton
+from woz_app.motion import quat
 from woz_app.motion.pose import ChannelLayout, Pose
 from woz_app.motion.primitives import Procedural
 
@@ -118,8 +118,8 @@ def test_t_pose_palms_turn_towards_the_thighs(path: Path) -> None:
     pose = _stance_pose(skeleton)
     for side, medial in (("left", -1.0), ("right", 1.0)):
         # the hand's world-aligned delta: the chain's pose rotations composed
-        q = quat_mul(pose.rotation(f"{side}UpperArm"), pose.rotation(f"{side}LowerArm"))
-        palm = quat_to_matrix3(q) @ np.array([0.0, -1.0, 0.0])
+        q = quat.mul(pose.rotation(f"{side}UpperArm"), pose.rotation(f"{side}LowerArm"))
+        palm = quat.to_matrix(q) @ np.array([0.0, -1.0, 0.0])
         assert medial * palm[0] > 0.85, palm
 
 
@@ -130,7 +130,7 @@ def _a_pose(skeleton: Skeleton, degrees: float) -> Skeleton:
         node = skeleton.humanoid[f"{side}UpperArm"]
         half = math.radians(sign * degrees) / 2
         turn = np.array([0.0, 0.0, math.sin(half), math.cos(half)])  # about +Z
-        rotations[node] = quat_mul(rotations[node], turn)
+        rotations[node] = quat.mul(rotations[node], turn)
     return Skeleton(
         skeleton.names,
         skeleton.parents,

@@ -178,18 +178,25 @@ def test_combiner_errors() -> None:
 
 def test_children_aligned_on_union_layout() -> None:
     custom = Keyframes.from_keys(weights={"mouthSmileLeft": [(0, 0.7)]})
+    before = NOD.layout
     combo = Add(NOD, custom)
-    assert NOD.layout is combo.layout is custom.layout
+    assert all(c.layout is combo.layout for c in combo.children)
+    assert NOD.layout is before  # the child given is never moved: the parent holds a copy
+    assert "mouthSmileLeft" not in NOD.layout.morph_index
     assert combo(0).weight("mouthSmileLeft") == pytest.approx(0.7)
     assert combo(0.5).weight("blink") == pytest.approx(1.0)
 
 
-def test_moving_a_shared_child_moves_every_parent() -> None:
+def test_a_child_shared_by_two_parents_leaves_the_first_tree_alone() -> None:
     shared = nod("shared")
     first = Add(shared, sway())  # built on the standard layout
+    layout, pose = first.layout, first(0.5)
     custom = Keyframes.from_keys(weights={"mouthFrownRight": [(0, 0.3)]})
-    second = Add(shared, custom)  # moves `shared` onto an extended layout
-    assert first.layout is second.layout is shared.layout
+    second = Add(shared, custom)  # holds a private copy of `shared` on an extended layout
+    assert first.layout is layout is shared.layout
+    assert second.layout is not layout and second.children[0] is not shared
+    assert first.children[0] is shared
+    assert_pose_close(first(0.5), pose)
     assert_pose_close(first(0.5), Add(nod(), sway())(0.5), channels=False)
 
 

@@ -220,6 +220,8 @@ class AutomaticBehaviour(Motion):
     """Seconds over which switching the behaviour off or on fades its output."""
 
     stateful = True
+    shared_attributes: ClassVar[frozenset[str]] = frozenset({"decisions"})
+    """A copy records into the same decision log (the one the session drains)."""
 
     def __init__(
         self,

@@ -102,7 +102,7 @@ from woz_app.behaviour.automatic import (
     ParameterSpec,
 )
 from woz_app.behaviour.tag_parameters import parameter_attrs, parameter_values
-from woz_app.motion.base import Motion, align_layouts
+from woz_app.motion.base import Motion, adopt, union_layout
 from woz_app.motion.errors import MotionError
 from woz_app.motion.ops import smoothstep
 from woz_app.motion.pose import ChannelLayout, Pose
@@ -200,7 +200,9 @@ class Blink(AutomaticBehaviour):
         else:
             self.closure_s = self.close_s + self.hold_s + self.open_s
         base = (layout or ChannelLayout.standard()).extended((), names)
-        self.layout = align_layouts([clip], base, self) if clip is not None else base
+        self.layout = union_layout([clip], base) if clip is not None else base
+        if clip is not None:
+            self.clip = adopt(clip, self.layout)  # a private copy when owned or moved
         self._layout_changed()
         self.on_restart()
 

@@ -89,7 +89,7 @@ from woz_app.behaviour.saccades import (
     saccade_duration_s,
 )
 from woz_app.behaviour.tag_parameters import parameter_attrs, parameter_values
-from woz_app.motion import Motion, MotionError, Pose
+from woz_app.motion import Motion, MotionError, Pose, quat
 from woz_app.motion.lookat import HEAD_CHAIN_SHARES, LookAt, yaw_pitch_quat
 from woz_app.motion.pose import ChannelLayout
 from woz_app.motion.signals import Const, Signal, SignalLike, SignalValue, as_signal
@@ -148,9 +148,9 @@ _MIN_DISTANCE: Final = 0.01
 _MAX_YAW_REACH: Final = 170.0
 _MAX_PITCH_REACH: Final = 85.0
 
-Vec = tuple[float, float, float]
+Vec = quat.VecTuple
 Angles = tuple[float, float]
-_Quat = tuple[float, float, float, float]
+_Quat = quat.QuatTuple
 
 
 class GazeTarget(StrEnum):
@@ -280,23 +280,6 @@ def _angle_between(a: Angles, b: Angles) -> float:
     u, v = _direction(*a), _direction(*b)
     dot = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
     return math.acos(max(-1.0, min(1.0, dot))) / _DEG
-
-
-def _qmul(a: _Quat, b: _Quat) -> _Quat:
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    )
-
-
-def _forward(q: _Quat) -> Vec:
-    """Where unit quaternion ``q`` turns +Z."""
-    x, y, z, w = q
-    return (2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
 
 
 def _polar(amount: float, direction_deg: float) -> Angles:
@@ -470,9 +453,9 @@ class Gaze(AutomaticBehaviour):
         a = self.look.angles
         q: _Quat = (0.0, 0.0, 0.0, 1.0)
         for f in self._chain_shares:
-            q = _qmul(q, yaw_pitch_quat(f * a.head_yaw * _DEG, f * a.head_pitch * _DEG))
-        q = _qmul(q, yaw_pitch_quat(a.eye_yaw * _DEG, a.eye_pitch * _DEG))
-        x, y, z = _forward(q)
+            q = quat.mul_tuple(q, yaw_pitch_quat(f * a.head_yaw * _DEG, f * a.head_pitch * _DEG))
+        q = quat.mul_tuple(q, yaw_pitch_quat(a.eye_yaw * _DEG, a.eye_pitch * _DEG))
+        x, y, z = quat.forward_tuple(q)
         psi = self._psi_deg * _DEG
         c, s = math.cos(psi), math.sin(psi)
         return (c * x + s * z, y, -s * x + c * z)

@@ -95,7 +95,7 @@ from woz_app.behaviour.automatic import (
 )
 from woz_app.behaviour.tag_parameters import parameter_attrs, parameter_values
 from woz_app.motion import quat
-from woz_app.motion.base import Motion, align_layouts
+from woz_app.motion.base import Motion, adopt, union_layout
 from woz_app.motion.errors import MotionError
 from woz_app.motion.lookat import HEAD_CHAIN_SHARES
 from woz_app.motion.ops import smoothstep
@@ -221,7 +221,9 @@ class Nod(AutomaticBehaviour):
         self.grace_s = _ranged("grace_s", grace_s)
         self.fade_s = _ranged("fade_s", fade_s)
         base = (layout or ChannelLayout.standard()).extended(self.joints)
-        self.layout = align_layouts([clip], base, self) if clip is not None else base
+        self.layout = union_layout([clip], base) if clip is not None else base
+        if clip is not None:
+            self.clip = adopt(clip, self.layout)  # a private copy when owned or moved
         self._layout_changed()
         self.on_restart()
 

@@ -121,7 +121,7 @@ from woz_app.behaviour.automatic import (
 )
 from woz_app.behaviour.tag_parameters import parameter_attrs, parameter_values
 from woz_app.motion import Motion, MotionError, Pose, quat
-from woz_app.motion.base import align_layouts
+from woz_app.motion.base import adopt_all
 from woz_app.motion.pose import BoolArray, ChannelLayout, FloatArray
 from woz_app.motion.signals import Signal, SignalLike, as_signal
 from woz_app.motion.transition import Fade
@@ -139,12 +139,6 @@ STEP_DECISION: Final = "proxemic_step"
 
 _DEG: Final = math.pi / 180.0
 _MAX_EVENTS_PER_SAMPLE: Final = 10_000
-
-
-def _rotate_y(angle_rad: float, v: FloatArray) -> FloatArray:
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    out: FloatArray = np.array([c * v[0] + s * v[2], v[1], -s * v[0] + c * v[2]])
-    return out
 
 
 class _PostureClip:
@@ -239,10 +233,12 @@ class Posture(AutomaticBehaviour):
             raise MotionError(f"Posture: hold_fraction must be in (0, 1], got {hold_fraction}")
         if not (math.isfinite(blend_s) and blend_s >= 0.0):
             raise MotionError(f"Posture: blend_s must be >= 0 seconds, got {blend_s}")
-        motions = [m for _, m in pairs]
-        self.layout = align_layouts(motions, layout, parent=self)
-        self._motions = tuple(motions)
-        self._clips = [_PostureClip(n, m, float(hold_fraction)) for n, m in pairs]
+        # private copies of clips owned elsewhere or on another layout
+        self._motions, self.layout = adopt_all([m for _, m in pairs], layout)
+        self._clips = [
+            _PostureClip(n, m, float(hold_fraction))
+            for (n, _), m in zip(pairs, self._motions, strict=True)
+        ]
         self.states: tuple[str, ...] = (NEUTRAL, *names)
         """Every posture's name, ``neutral`` first."""
         self.neutral = bool(neutral)
@@ -510,7 +506,7 @@ class Posture(AutomaticBehaviour):
         heading = self.heading.value(t)
         rp = local.root_position
         if math.isfinite(heading) and heading != 0.0:
-            rp = _rotate_y(heading * _DEG, rp)
+            rp = quat.rotate_y(heading * _DEG, rp)
         else:
             rp = np.array(rp, dtype=np.float64)
         return Pose(

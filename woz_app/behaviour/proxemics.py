@@ -150,7 +150,7 @@ from woz_app.behaviour.automatic import (
 )
 from woz_app.behaviour.tag_parameters import parameter_attrs, parameter_values
 from woz_app.motion import Motion, MotionError, Pose, quat
-from woz_app.motion.base import align_layouts
+from woz_app.motion.base import adopt_all
 from woz_app.motion.ops import smoothstep
 from woz_app.motion.pose import BoolArray, ChannelLayout, FloatArray
 from woz_app.motion.signals import Const, Signal, SignalLike, SignalValue, as_signal
@@ -179,26 +179,6 @@ MIN_BEARING_DISTANCE: Final = 0.05
 """Metres; nearer than this the bearing is undefined and the character does not turn."""
 
 _DEG: Final = math.pi / 180.0
-
-
-def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
-    """Rotate the vector ``v`` (3,) by the unit quaternion ``q`` (4,)."""
-    # v + 2w(u × v) + 2u × (u × v), in scalar arithmetic (np.cross is slow on (3,) arrays)
-    x, y, z, w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
-    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
-    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
-    return np.array(
-        (
-            vx + w * tx + (y * tz - z * ty),
-            vy + w * ty + (z * tx - x * tz),
-            vz + w * tz + (x * ty - y * tx),
-        )
-    )
-
-
-def _yaw_quat(angle_rad: float) -> FloatArray:
-    half = 0.5 * angle_rad
-    return np.array([0.0, math.sin(half), 0.0, math.cos(half)])
 
 
 def _yaw_angle(q: FloatArray) -> float:
@@ -267,7 +247,7 @@ class _StepClip:
 
     def forward_m(self, k: float) -> float:
         """Signed distance along the clip's own start heading the root moves (+ forward)."""
-        local = _rotate(self.yaw0_inv, self.disp)
+        local = quat.rotate(self.yaw0_inv, self.disp)
         return float(k * local[2])
 
 
@@ -366,13 +346,14 @@ class Proxemics(AutomaticBehaviour):
             raise MotionError("Proxemics: start_position must be three finite numbers")
         if not math.isfinite(start_heading_deg):
             raise MotionError("Proxemics: start_heading_deg must be a finite number")
-        motions = [clips[r] for r in ROLES if r in clips]
+        roles = [r for r in ROLES if r in clips]
+        motions = [clips[r] for r in roles]
         for m in motions:
             if not isinstance(m, Motion):
                 raise MotionError(f"Proxemics: {m!r} is not a motion")
-        self.layout = align_layouts(motions, layout, parent=self)
-        self._clips = {r: _StepClip(r, clips[r]) for r in ROLES if r in clips}
-        self._motions = tuple(motions)
+        # private copies of clips owned elsewhere, on another layout or given for two roles
+        self._motions, self.layout = adopt_all(motions, layout)
+        self._clips = {r: _StepClip(r, m) for r, m in zip(roles, self._motions, strict=True)}
         self.participant: Signal | None = (
             None if participant is None else _vector_signal(participant)
         )
@@ -431,7 +412,7 @@ class Proxemics(AutomaticBehaviour):
 
     def _reset(self) -> None:
         self._p = self.start_position.copy()
-        self._h = _yaw_quat(self.start_heading_deg * _DEG)
+        self._h = quat.from_yaw(self.start_heading_deg * _DEG)
         self._yaw = _wrap(self.start_heading_deg * _DEG)
         self._step: _Step | None = None
         self._t: float | None = None
@@ -537,7 +518,7 @@ class Proxemics(AutomaticBehaviour):
         self, clip: _StepClip, target: FloatArray, d: float, goal: float
     ) -> float | None:
         r = quat.mul(self._h, clip.yaw0_inv)
-        move = _rotate(r, clip.disp)
+        move = quat.rotate(r, clip.disp)
 
         def after(k: float) -> float:
             return math.hypot(
@@ -596,7 +577,7 @@ class Proxemics(AutomaticBehaviour):
         if step.k != 1.0:
             rel_p = rel_p * step.k
             rel_q = quat.power(rel_q, step.k)
-        return step.p0 + _rotate(step.r, rel_p), quat.mul(step.h0, rel_q)
+        return step.p0 + quat.rotate(step.r, rel_p), quat.mul(step.h0, rel_q)
 
     def _fade(self, u: float, d: float) -> float:
         f = min(self.fade_s, 0.5 * d)

@@ -37,6 +37,7 @@ from woz_app.behaviour.utterance_library import Expression
 from woz_app.behaviour.utterance_motion import MouthCue, TimedGesture, UtteranceMotion
 from woz_app.behaviour.viseme_map import VisemeMap
 from woz_app.motion import ClipData, Motion, Pose
+from woz_app.motion.base import wrap
 from woz_app.motion.pose import BoolArray
 from woz_app.motion.transition import Fade
 
@@ -99,7 +100,6 @@ class UtteranceLayer(Motion):
         if not (math.isfinite(fade_s) and fade_s > 0.0):
             raise ValueError(f"UtteranceLayer: fade_s must be > 0 seconds, got {fade_s}")
         clip_list = list(clips)
-        self.base = base
         self.visemes = visemes
         self.fade_s = float(fade_s)
         self.name = name if name is not None else base.name
@@ -107,7 +107,7 @@ class UtteranceLayer(Motion):
             [j for c in clip_list for j in c.rotations],
             [*visemes.morphs, *morphs, *(m for c in clip_list for m in c.weights)],
         )
-        base.set_layout(self.layout)
+        self.base = wrap(base, self.layout)  # it stands for the base: moved, copied if owned
         self._fade = Fade()
         self._fade_joints: BoolArray = np.zeros(self.layout.n_joints, dtype=bool)
         self._fade_morphs: BoolArray = np.zeros(self.layout.n_morphs, dtype=bool)

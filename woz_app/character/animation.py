@@ -12,23 +12,11 @@ from __future__ import annotations
 import numpy as np
 
 from woz_app.character.model import AnimationChannel, Character
-from woz_app.character.quat import FloatArray, quat_normalize
 from woz_app.character.skeleton import LocalTRS
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray
 
 __all__ = ["animated_state", "sample_channel"]
-
-
-def _slerp(a: FloatArray, b: FloatArray, u: float) -> FloatArray:
-    d = float(np.dot(a, b))
-    sign = 1.0 if d >= 0.0 else -1.0
-    d = abs(d)
-    if d > 1.0 - 1e-9:
-        out = (1.0 - u) * a + u * sign * b
-    else:
-        ang = float(np.arccos(min(d, 1.0)))
-        s = float(np.sin(ang))
-        out = np.sin(ang * (1.0 - u)) / s * a + sign * np.sin(ang * u) / s * b
-    return np.asarray(quat_normalize(out), dtype=np.float64)
 
 
 def sample_channel(channel: AnimationChannel, t: float) -> FloatArray:
@@ -58,7 +46,7 @@ def sample_channel(channel: AnimationChannel, t: float) -> FloatArray:
             u = (t - t0) / td
             if not cubic:
                 if rotation:
-                    return _slerp(values[k], values[k + 1], u)
+                    return quat.normalize(quat.slerp(values[k], values[k + 1], u))
                 out = (1.0 - u) * values[k] + u * values[k + 1]
             else:
                 v0, b0 = channel.values[k, 1], channel.values[k, 2]
@@ -72,7 +60,7 @@ def sample_channel(channel: AnimationChannel, t: float) -> FloatArray:
                 )
     res = np.array(out, dtype=np.float64)
     if rotation:
-        res = quat_normalize(res)
+        res = quat.normalize(res)
     return res
 
 

@@ -62,9 +62,9 @@ from woz_app.character.bvh_parser import (
     parse_motion_header,
     shown,
 )
-from woz_app.character.quat import quat_mul, quat_to_matrix3
 from woz_app.errors import InputFileError
 from woz_app.limits import Limits, current_limits
+from woz_app.motion import quat
 from woz_app.motion.errors import ClipError
 from woz_app.motion.pose import FloatArray
 from woz_app.safe_files import read_bytes
@@ -203,7 +203,7 @@ class BvhFile:
                 step = np.zeros((n, 4))
                 step[:, "XYZ".index(chan[0])] = np.sin(half)
                 step[:, 3] = np.cos(half)
-                out[:, j] = quat_mul(out[:, j], step)
+                out[:, j] = quat.mul(out[:, j], step)
         return out
 
     def local_translations(self) -> FloatArray:
@@ -246,9 +246,9 @@ class BvhFile:
                 g_rot[:, j] = rot[:, j]
                 g_pos[:, j] = tra[:, j]
                 continue
-            g_rot[:, j] = quat_mul(g_rot[:, p], rot[:, j])
+            g_rot[:, j] = quat.mul(g_rot[:, p], rot[:, j])
             g_pos[:, j] = g_pos[:, p] + np.einsum(
-                "nij,nj->ni", quat_to_matrix3(g_rot[:, p]), tra[:, j]
+                "nij,nj->ni", quat.to_matrix(g_rot[:, p]), tra[:, j]
             )
         return g_rot, g_pos
 

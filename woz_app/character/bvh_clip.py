@@ -32,9 +32,10 @@ import numpy as np
 
 from woz_app.character.bvh import BvhFile
 from woz_app.character.humanoid import match_humanoid
-from woz_app.character.quat import FloatArray, quat_conj, quat_mul
-from woz_app.character.retarget import heading_split, local_deltas, quat_rotate, yaw_quat
+from woz_app.character.retarget import heading_split, local_deltas
 from woz_app.character.skeleton import Skeleton
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray
 from woz_app.motion.clip import ClipData, Interpolation, Track
 from woz_app.motion.errors import ClipError
 
@@ -84,7 +85,7 @@ def bvh_frame(
     rot = np.array([-half, 0.0, 0.0, half]) if up_axis.lower() == "z" else np.array([0, 0, 0, 1.0])
     if humanoid is None:
         # names first (tokens included), then the shape of the hierarchy for what they miss
-        upright = quat_rotate(rot, bvh.rest_positions()) if bvh.n_joints else None
+        upright = quat.rotate(rot, bvh.rest_positions()) if bvh.n_joints else None
         hmap = dict(match_humanoid(bvh.names, bvh.parents, upright).bones)
     else:
         hmap = dict(humanoid)
@@ -93,19 +94,19 @@ def bvh_frame(
             raise ClipError(f"{bvh.source}: humanoid bone '{bone}' names no joint '{joint}'")
     if "hips" not in hmap and bvh.n_joints and bvh.names[0] not in hmap.values():
         hmap["hips"] = bvh.names[0]
-    rest = quat_rotate(rot, bvh.rest_positions())
+    rest = quat.rotate(rot, bvh.rest_positions())
     if facing == "auto":
         for a, b in (("leftUpperLeg", "rightUpperLeg"), ("leftUpperArm", "rightUpperArm")):
             if a in hmap and b in hmap:
                 left = rest[bvh.index(hmap[a])] - rest[bvh.index(hmap[b])]
                 if np.hypot(left[0], left[2]) > 1e-6 * (1.0 + np.abs(rest).max()):
                     quarter = np.round(np.arctan2(left[2], left[0]) / (np.pi / 2))
-                    fix = yaw_quat(np.array(quarter * np.pi / 2))
-                    rot = quat_mul(fix, rot)
-                    rest = quat_rotate(fix, rest)
+                    fix = quat.from_yaw(np.array(quarter * np.pi / 2))
+                    rot = quat.mul(fix, rot)
+                    rest = quat.rotate(fix, rest)
                 break
     hips = bvh.index(hmap["hips"]) if "hips" in hmap else 0
-    points = np.concatenate([rest, quat_rotate(rot, bvh.rest_end_sites())])
+    points = np.concatenate([rest, quat.rotate(rot, bvh.rest_end_sites())])
     hip_height = float(rest[hips, 1] - points[:, 1].min()) if bvh.n_joints else 0.0
     extent = float(points[:, 1].max() - rest[hips, 1]) if bvh.n_joints else 0.0
     if scale is None:
@@ -177,7 +178,7 @@ def bvh_to_clip(
     frame = bvh_frame(bvh, scale, up_axis, humanoid, facing)
     c = frame.rotation
     g_rot, g_pos = bvh.forward_kinematics()
-    world = quat_mul(quat_mul(c, g_rot), quat_conj(c))  # (n, J, 4) scene-frame world deltas
+    world = quat.mul(quat.mul(c, g_rot), quat.conj(c))  # (n, J, 4) scene-frame world deltas
     bone_of = {joint: bone for bone, joint in frame.humanoid.items()}
     channel: dict[int, str] = {}
     for j, jname in enumerate(bvh.names):
@@ -224,16 +225,16 @@ def _root_positions(
     floor: float | None,
 ) -> FloatArray:
     c = frame.rotation
-    pos = quat_rotate(c, g_pos)  # (n, J, 3) scene axes, file units
+    pos = quat.rotate(c, g_pos)  # (n, J, 3) scene axes, file units
     if floor is None:
         tips = [
-            g_pos[:, j] + quat_rotate(g_rot[:, j], jt.end_site)
+            g_pos[:, j] + quat.rotate(g_rot[:, j], jt.end_site)
             for j, jt in enumerate(bvh.joints)
             if jt.end_site is not None
         ]
         lows = pos[..., 1].min(axis=1)
         if tips:
-            lows = np.minimum(lows, quat_rotate(c, np.stack(tips, axis=1))[..., 1].min(axis=1))
+            lows = np.minimum(lows, quat.rotate(c, np.stack(tips, axis=1))[..., 1].min(axis=1))
         floor = float(np.percentile(lows, 2.0))
     hip = pos[:, hips]
     origin = np.array([hip[0, 0], floor + frame.hip_height, hip[0, 2]])
@@ -254,7 +255,7 @@ def bvh_skeleton(
     moves.  The root's rest translation puts the hips ``hip_height`` above the origin.
     """
     frame = bvh_frame(bvh, scale, up_axis, humanoid, facing)
-    offsets = quat_rotate(frame.rotation, bvh.offsets) * frame.scale
+    offsets = quat.rotate(frame.rotation, bvh.offsets) * frame.scale
     for j, p in enumerate(bvh.parents):
         if p < 0:
             offsets[j] = [0.0, frame.hip_height * frame.scale, 0.0]
@@ -268,5 +269,5 @@ def bvh_skeleton(
 
 def bvh_rest_positions(bvh: BvhFile, frame: BvhFrame) -> dict[str, FloatArray]:
     """Return bone → zero-pose rest position (scene axes, metres) of the mapped joints."""
-    rest = quat_rotate(frame.rotation, bvh.rest_positions()) * frame.scale
+    rest = quat.rotate(frame.rotation, bvh.rest_positions()) * frame.scale
     return {bone: rest[bvh.index(joint)] for bone, joint in frame.humanoid.items()}

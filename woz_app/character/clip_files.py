@@ -54,10 +54,10 @@ from woz_app.character.fitting import fit_clip, skeleton_rest_positions
 from woz_app.character.gltf import load_model
 from woz_app.character.gltf_clips import animation_clip
 from woz_app.character.model import Character
-from woz_app.character.quat import FloatArray
 from woz_app.character.skeleton import Skeleton
 from woz_app.character.vrma import read_vrma
 from woz_app.errors import WozError
+from woz_app.motion.arrays import FloatArray
 from woz_app.motion.clip import ClipData, load_clip_json
 from woz_app.motion.errors import ClipError
 

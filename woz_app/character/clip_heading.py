@@ -32,8 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from woz_app.character.quat import FloatArray, quat_mul
-from woz_app.character.retarget import quat_rotate
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray
 from woz_app.motion.base import Motion
 from woz_app.motion.clip import ClipData
 from woz_app.motion.names import HUMANOID_BONES, HUMANOID_PARENT
@@ -246,12 +246,12 @@ def clip_bone_positions(
             q = np.asarray(pose.rotation(bone), dtype=np.float64)
             p = parent[bone]
             if p is None:
-                world[bone] = quat_mul(root_q, q)
-                pos[bone] = root_p + quat_rotate(root_q, np.asarray(rest[bone], dtype=np.float64))
+                world[bone] = quat.mul(root_q, q)
+                pos[bone] = root_p + quat.rotate(root_q, np.asarray(rest[bone], dtype=np.float64))
             else:
-                world[bone] = quat_mul(world[p], q)
+                world[bone] = quat.mul(world[p], q)
                 offset = np.asarray(rest[bone], dtype=np.float64) - rest[p]
-                pos[bone] = pos[p] + quat_rotate(world[p], offset)
+                pos[bone] = pos[p] + quat.rotate(world[p], offset)
         out.append(pos)
     return out
 

@@ -47,8 +47,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from woz_app.character.quat import FloatArray, quat_mul
-from woz_app.character.retarget import quat_rotate, yaw_quat
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray
 from woz_app.motion.clip import ClipData, Interpolation, Track
 from woz_app.motion.errors import ClipError
 
@@ -241,13 +241,13 @@ def turn_clip(clip: ClipData, degrees: float) -> ClipData:
     degrees = math.fmod(degrees, 360.0)
     if abs(degrees) < 1e-12:
         return clip
-    q = yaw_quat(np.array(math.radians(degrees)))
+    q = quat.from_yaw(np.array(math.radians(degrees)))
 
     def turn_q(v: FloatArray) -> FloatArray:
-        return quat_mul(q, v)
+        return quat.mul(q, v)
 
     def turn_p(v: FloatArray) -> FloatArray:
-        return quat_rotate(q, v)
+        return quat.rotate(q, v)
 
     changes: dict[str, Any] = {}
     if clip.root_position is not None:

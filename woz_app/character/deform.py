@@ -30,7 +30,7 @@ import numpy.typing as npt
 import scipy.sparse as sp
 
 from woz_app.character.model import Character, Float32Array, Override
-from woz_app.character.quat import FloatArray, IntArray
+from woz_app.motion.arrays import FloatArray, IntArray
 from woz_app.motion.pose import ChannelLayout, Pose
 
 __all__ = ["Deformer", "smooth_normals"]

@@ -18,9 +18,9 @@ from collections.abc import Collection, Mapping
 
 import numpy as np
 
-from woz_app.character.quat import FloatArray, quat_conj, quat_mul
-from woz_app.character.retarget import make_continuous
 from woz_app.character.skeleton import Skeleton
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray
 from woz_app.motion.clip import ClipData, Interpolation, Track
 from woz_app.motion.errors import ClipError
 from woz_app.motion.names import HUMANOID_BONES, HUMANOID_PARENT, REQUIRED_HUMANOID_BONES
@@ -98,10 +98,10 @@ def _compose(tracks: list[Track], name: str) -> Track:
     if all(np.array_equal(t.times, first.times) for t in tracks):
         q = first.values
         for t in tracks[1:]:
-            q = quat_mul(q, t.values)
+            q = quat.mul(q, t.values)
         interps = {t.interpolation for t in tracks}
         interp = first.interpolation if len(interps) == 1 else Interpolation.LINEAR
-        return Track(first.times, make_continuous(q), interp)
+        return Track(first.times, quat.make_continuous(q), interp)
     from woz_app.motion.keyframes import Keyframes
 
     times = np.unique(np.concatenate([t.times for t in tracks]))
@@ -112,9 +112,9 @@ def _compose(tracks: list[Track], name: str) -> Track:
         pose = motion.sample(float(time))
         acc = pose.rotation("_0")
         for i in range(1, len(tracks)):
-            acc = quat_mul(acc, pose.rotation(f"_{i}"))
+            acc = quat.mul(acc, pose.rotation(f"_{i}"))
         q[k] = acc
-    return Track(times, make_continuous(q), Interpolation.LINEAR)
+    return Track(times, quat.make_continuous(q), Interpolation.LINEAR)
 
 
 # ---------------------------------------------------------------------- rest-pose alignment
@@ -228,12 +228,12 @@ def align_rest(
     for bone, a_b in align.items():
         up = _present_parent(bone, target)
         a_p = align[up] if up is not None else identity
-        left, right = quat_conj(a_p), a_b
+        left, right = quat.conj(a_p), a_b
         track = rotations.get(bone)
         if track is not None:
             rotations[bone] = _mapped(track, left, right)
-        elif bone in source and abs(abs(float(quat_mul(left, right)[3])) - 1.0) > 1e-9:
-            rotations[bone] = Track(np.zeros(1), quat_mul(left, right)[None, :])
+        elif bone in source and abs(abs(float(quat.mul(left, right)[3])) - 1.0) > 1e-9:
+            rotations[bone] = Track(np.zeros(1), quat.mul(left, right)[None, :])
     return ClipData(
         name=clip.name,
         rotations=rotations,
@@ -255,7 +255,7 @@ def _mapped(track: Track, left: FloatArray, right: FloatArray) -> Track:
     """``left · v · right`` of every key and tangent of a rotation track (exact)."""
 
     def f(v: FloatArray | None) -> FloatArray | None:
-        return None if v is None else quat_mul(quat_mul(left, v), right)
+        return None if v is None else quat.mul(quat.mul(left, v), right)
 
     values = f(track.values)
     assert values is not None

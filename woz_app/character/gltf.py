@@ -38,11 +38,12 @@ from woz_app.character.model import (
 )
 from woz_app.character.mtoon import read_mtoon
 from woz_app.character.node_constraints import read_node_constraints
-from woz_app.character.quat import FloatArray, IntArray, decompose_matrix
 from woz_app.character.skeleton import Skeleton, node_depths
 from woz_app.character.spring_bones import read_spring_bones
 from woz_app.character.units import apply_units
 from woz_app.errors import InputLimitError, WozError
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray, IntArray
 
 __all__ = ["load_model"]
 
@@ -179,7 +180,7 @@ def _nodes(doc: GltfDocument) -> tuple[list[str], IntArray, tuple[FloatArray, ..
             parents[c] = i
         if "matrix" in node:
             m = np.asarray(doc.numbers(node["matrix"], f"{where}.matrix", 16)).reshape(4, 4).T
-            t[i], r[i], s[i] = decompose_matrix(m)
+            t[i], r[i], s[i] = quat.decompose_matrix(m)
             continue
         if "translation" in node:
             t[i] = doc.numbers(node["translation"], f"{where}.translation", 3)

@@ -38,18 +38,11 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from woz_app.character.model import Animation, AnimationChannel, Character
-from woz_app.character.quat import (
-    FloatArray,
-    IntArray,
-    compose_trs,
-    quat_conj,
-    quat_mul,
-    quat_normalize,
-    rotation_of,
-)
-from woz_app.character.retarget import heading_split, make_continuous, quat_rotate
+from woz_app.character.retarget import heading_split
 from woz_app.errors import InputLimitError
 from woz_app.limits import Limits, current_limits
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray, IntArray
 from woz_app.motion.clip import ClipData, Interpolation, Track
 from woz_app.motion.errors import ClipError
 
@@ -133,7 +126,7 @@ class _Converter:
         self.rest_rot = skel.rest.rotations
         self.g = skel.rest_global_rotation
         self.rest_global = skel.rest_global
-        self.root_rot = rotation_of(skel.root_matrix)
+        self.root_rot = quat.rotation_of(skel.root_matrix)
         hmap = dict(skel.humanoid if humanoid is None else humanoid)
         self.bone_of = {node: bone for bone, node in hmap.items()}
         self.hips = hmap.get("hips")
@@ -194,7 +187,7 @@ class _Converter:
             ch = rot[k]
             return _mapped_track(ch, a, b)
         times, interp = self._grid([rot[n] for n in animated])
-        return Track(times, make_continuous(self._delta(node, parent, path, times)), interp)
+        return Track(times, quat.make_continuous(self._delta(node, parent, path, times)), interp)
 
     def _linear_map(
         self, node: int, parent: int | None, path: list[int], k: int
@@ -203,11 +196,11 @@ class _Converter:
         a = self._top_rotation(parent)
         i = path.index(k)
         for n in path[:i]:
-            a = quat_mul(a, self.rest_rot[n])
+            a = quat.mul(a, self.rest_rot[n])
         b = np.array([0.0, 0.0, 0.0, 1.0])
         for n in path[i + 1 :]:
-            b = quat_mul(b, self.rest_rot[n])
-        return a, quat_mul(b, quat_conj(self.g[node]))
+            b = quat.mul(b, self.rest_rot[n])
+        return a, quat.mul(b, quat.conj(self.g[node]))
 
     def _delta(
         self, node: int, parent: int | None, path: list[int], times: FloatArray
@@ -217,8 +210,8 @@ class _Converter:
         q = np.broadcast_to(self._top_rotation(parent), (times.size, 4)).copy()
         for n in path:
             local = sample_channel_at(rot[n], times) if n in rot else self.rest_rot[n]
-            q = quat_mul(q, local)
-        return quat_normalize(quat_mul(q, quat_conj(self.g[node])))
+            q = quat.mul(q, local)
+        return quat.normalize(quat.mul(q, quat.conj(self.g[node])))
 
     def _grid(
         self, channels: Sequence[AnimationChannel], tracks: int = 1
@@ -290,7 +283,7 @@ class _Converter:
         times = times[keep]
         total = self._delta(node, None, path, times)
         heading, remainder = heading_split(total)
-        positions = self._hips_world(node, path, times) - quat_rotate(heading, p_rest)
+        positions = self._hips_world(node, path, times) - quat.rotate(heading, p_rest)
         return (
             Track(times, positions, interp),
             Track(times, heading, interp),
@@ -330,7 +323,7 @@ class _Converter:
                 t = self._sample_or(n, "translation", block, skel.rest.translations[n])
                 r = self._sample_or(n, "rotation", block, skel.rest.rotations[n])
                 s = self._sample_or(n, "scale", block, skel.rest.scales[n])
-                mats = mats @ compose_trs(t, quat_normalize(r), s)
+                mats = mats @ quat.compose_trs(t, quat.normalize(r), s)
             out[start : start + block.size] = mats[:, :3, 3]
         return out
 
@@ -380,11 +373,11 @@ def _mapped_track(ch: AnimationChannel, a: FloatArray, b: FloatArray) -> Track:
     interp = _INTERP[ch.interpolation]
     if ch.interpolation == "CUBICSPLINE":
         vals = ch.values[keep]
-        tin, v, tout = (quat_mul(quat_mul(a, vals[:, i]), b) for i in range(3))
+        tin, v, tout = (quat.mul(quat.mul(a, vals[:, i]), b) for i in range(3))
         return Track(times, v, interp, tin, tout)
-    values = quat_mul(quat_mul(a, quat_normalize(ch.values[keep])), b)
+    values = quat.mul(quat.mul(a, quat.normalize(ch.values[keep])), b)
     return Track(
-        times, values if interp is Interpolation.CUBIC else make_continuous(values), interp
+        times, values if interp is Interpolation.CUBIC else quat.make_continuous(values), interp
     )
 
 
@@ -414,7 +407,7 @@ def sample_channel_at(ch: AnimationChannel, ts: FloatArray) -> FloatArray:
     k = times.size
     if k == 1:
         out = np.broadcast_to(vals[0], (ts.size, vals.shape[1])).copy()
-        return quat_normalize(out) if rotation else out
+        return quat.normalize(out) if rotation else out
     i = np.clip(np.searchsorted(times, ts, side="right") - 1, 0, k - 2)
     t0, t1 = times[i], times[i + 1]
     td = t1 - t0
@@ -444,4 +437,4 @@ def sample_channel_at(ch: AnimationChannel, ts: FloatArray) -> FloatArray:
         )  # fmt: skip
     out = np.where((ts <= times[0])[:, None], vals[0], out)
     out = np.where((ts >= times[-1])[:, None], vals[-1], out)
-    return quat_normalize(out) if rotation else np.asarray(out, dtype=np.float64)
+    return quat.normalize(out) if rotation else np.asarray(out, dtype=np.float64)

@@ -32,9 +32,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.character.quat import FloatArray, IntArray
 from woz_app.character.skeleton import Skeleton
 from woz_app.character.spring_bones import SpringBones
+from woz_app.motion.arrays import FloatArray, IntArray
 
 if TYPE_CHECKING:
     from woz_app.character.mtoon import MToon

@@ -46,14 +46,10 @@ from typing import TYPE_CHECKING, Any, Final, NamedTuple
 import numpy as np
 
 from woz_app.character.pose_stages import with_joint_rotations
-from woz_app.character.quat import (
-    FloatArray,
-    IntArray,
-    rotation_of,
-)
-from woz_app.character.relaxed_stance import shortest_arc
 from woz_app.character.skeleton import Skeleton
 from woz_app.limits import Limits, current_limits
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray, IntArray
 from woz_app.motion.pose import ChannelLayout, Pose
 
 if TYPE_CHECKING:
@@ -321,37 +317,8 @@ def constraint_order(
     return tuple(order)
 
 
-Quat = tuple[float, float, float, float]
-Vec = tuple[float, float, float]
-
-
-def _mul(a: Quat, b: Quat) -> Quat:
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    )
-
-
-def _conj(q: Quat) -> Quat:
-    return (-q[0], -q[1], -q[2], q[3])
-
-
-def _rotate(q: Quat, v: Vec) -> Vec:
-    """Rotate ``v`` by unit quaternion ``q``."""
-    qx, qy, qz, qw = q
-    vx, vy, vz = v
-    tx = 2.0 * (qy * vz - qz * vy)
-    ty = 2.0 * (qz * vx - qx * vz)
-    tz = 2.0 * (qx * vy - qy * vx)
-    return (
-        vx + qw * tx + (qy * tz - qz * ty),
-        vy + qw * ty + (qz * tx - qx * tz),
-        vz + qw * tz + (qx * ty - qy * tx),
-    )
+Quat = quat.QuatTuple
+Vec = quat.VecTuple
 
 
 def _along(p: Vec, scale: float, d: Vec) -> Vec:
@@ -362,60 +329,6 @@ def _along(p: Vec, scale: float, d: Vec) -> Vec:
 def _unit_vec(v: Vec) -> Vec | None:
     n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     return None if n < 1e-9 else (v[0] / n, v[1] / n, v[2] / n)
-
-
-def _arc(a: Vec, b: Vec) -> Quat:
-    """Return the smallest rotation turning unit vector ``a`` onto unit vector ``b``."""
-    q = (
-        shortest_arc(np.array(a), np.array(b))
-        if a[0] * b[0] + a[1] * b[1] + a[2] * b[2] < -0.999
-        else None
-    )
-    if q is not None:
-        return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
-    c = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-    x, y, z = a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
-    w = 1.0 + c
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    return (x / n, y / n, z / n, w / n)
-
-
-def _slerp(a: Quat, b: Quat, w: float) -> Quat:
-    """Spherical interpolation on the shorter arc (``w = 0``: ``a``, ``w = 1``: ``b``)."""
-    if w >= 1.0:
-        return b
-    if w <= 0.0:
-        return a
-    d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
-    if d < 0.0:
-        b, d = (-b[0], -b[1], -b[2], -b[3]), -d
-    if d > 0.9995:
-        out = tuple(x + (y - x) * w for x, y in zip(a, b, strict=True))
-    else:
-        theta = math.acos(min(d, 1.0))
-        sa, sb = math.sin((1.0 - w) * theta), math.sin(w * theta)
-        out = tuple(x * sa + y * sb for x, y in zip(a, b, strict=True))
-    n = math.sqrt(sum(x * x for x in out))
-    return (out[0] / n, out[1] / n, out[2] / n, out[3] / n)
-
-
-def _trs(t: FloatArray, q: Quat, scale: FloatArray) -> FloatArray:
-    """Return the ``(4, 4)`` matrix ``T · R · S`` of one node."""
-    x, y, z, w = q
-    m = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y), t[0]],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x), t[1]],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y), t[2]],
-            [0.0, 0.0, 0.0, 1.0],
-        ]
-    )
-    m[:3, :3] *= scale
-    return m
-
-
-def _tup(q: FloatArray) -> Quat:
-    return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
 
 
 class _World(NamedTuple):
@@ -460,15 +373,17 @@ class NodeConstraintStage:
         self._names: tuple[str, ...] = tuple(names)
         # the channel a source node is driven by (humanoid bone, else node name)
         self._source_names = tuple(bones.get(c.source, skeleton.names[c.source]) for c in kept)
-        self._rest = [_tup(q) for q in skeleton.rest.rotations]
-        self._g = [_tup(q) for q in skeleton.rest_global_rotation]
+        self._rest = [quat.as_tuple(q) for q in skeleton.rest.rotations]
+        self._g = [quat.as_tuple(q) for q in skeleton.rest_global_rotation]
         self._axis: list[Vec] = [
             ROLL_AXES[c.axis] if c.kind == "roll" else AIM_AXES.get(c.axis, (0.0, 0.0, 1.0))
             for c in kept
         ]
         # roll: the source's local change carried into the destination's rest frame by M
-        self._carry: list[Quat] = [_mul(_conj(self._g[c.node]), self._g[c.source]) for c in kept]
-        self._root_rotation = _tup(rotation_of(skeleton.root_matrix))
+        self._carry: list[Quat] = [
+            quat.mul_tuple(quat.conj_tuple(self._g[c.node]), self._g[c.source]) for c in kept
+        ]
+        self._root_rotation = quat.as_tuple(quat.rotation_of(skeleton.root_matrix))
         # aim: the nodes whose world transforms an aim needs, and the channel driving each
         chain_nodes: set[int] = set()
         for c in kept:
@@ -526,7 +441,10 @@ class NodeConstraintStage:
         if chan < 0 or not pose.joint_mask[chan]:
             return self._rest[node]
         g = self._g[node]
-        return _mul(_mul(self._rest[node], _conj(g)), _mul(_tup(pose.rotations[chan]), g))
+        return quat.mul_tuple(
+            quat.mul_tuple(self._rest[node], quat.conj_tuple(g)),
+            quat.mul_tuple(quat.as_tuple(pose.rotations[chan]), g),
+        )
 
     def _world(
         self,
@@ -557,18 +475,20 @@ class NodeConstraintStage:
                 q = self._pose_local(pose, n, chans.get(n, -1))
             if self._similar:
                 t = self._t[n]
-                step = _rotate(world.rotation, t)
+                step = quat.rotate_tuple(world.rotation, t)
                 world = _World(
                     _along(world.position, world.scale, step),
-                    _mul(world.rotation, q),
+                    quat.mul_tuple(world.rotation, q),
                     world.scale * self._s[n],
                 )
             else:
                 assert world.matrix is not None
-                mat = world.matrix @ _trs(sk.rest.translations[n], q, sk.rest.scales[n])
+                mat = world.matrix @ quat.compose_trs(
+                    sk.rest.translations[n], np.array(q), sk.rest.scales[n]
+                )
                 world = _World(
                     (float(mat[0, 3]), float(mat[1, 3]), float(mat[2, 3])),
-                    _mul(world.rotation, q),
+                    quat.mul_tuple(world.rotation, q),
                     1.0,
                     mat,
                 )
@@ -590,31 +510,34 @@ class NodeConstraintStage:
                 )
                 src = self._world(c.source, pose, done, chain_chans, memo).position
                 p = top.rotation
-                aim_from = _unit_vec(_rotate(_mul(p, dst_rest), self._axis[k]))
+                aim_from = _unit_vec(quat.rotate_tuple(quat.mul_tuple(p, dst_rest), self._axis[k]))
                 if top.matrix is not None:
                     at = top.matrix @ np.append(sk.rest.translations[c.node], 1.0)
                     dst = (float(at[0]), float(at[1]), float(at[2]))
                 else:
-                    step = _rotate(p, self._t[c.node])
+                    step = quat.rotate_tuple(p, self._t[c.node])
                     dst = _along(top.position, top.scale, step)
                 to = _unit_vec((src[0] - dst[0], src[1] - dst[1], src[2] - dst[2]))
                 if aim_from is None or to is None:
                     target = dst_rest
                 else:
-                    target = _mul(_mul(_conj(p), _arc(aim_from, to)), _mul(p, dst_rest))
+                    target = quat.mul_tuple(
+                        quat.mul_tuple(quat.conj_tuple(p), quat.arc_tuple(aim_from, to)),
+                        quat.mul_tuple(p, dst_rest),
+                    )
             else:
                 local = done.get(c.source)
                 if local is None:
                     local = self._pose_local(pose, c.source, src_chans[k])
-                delta = _mul(_conj(self._rest[c.source]), local)
+                delta = quat.mul_tuple(quat.conj_tuple(self._rest[c.source]), local)
                 if c.kind == "roll":
                     m = self._carry[k]
-                    delta = _mul(_mul(m, delta), _conj(m))
+                    delta = quat.mul_tuple(quat.mul_tuple(m, delta), quat.conj_tuple(m))
                     axis = self._axis[k]
-                    swing = _arc(axis, _rotate(delta, axis))
-                    delta = _mul(_conj(swing), delta)
-                target = _mul(dst_rest, delta)
-            value = _slerp(dst_rest, target, c.weight)
+                    swing = quat.arc_tuple(axis, quat.rotate_tuple(delta, axis))
+                    delta = quat.mul_tuple(quat.conj_tuple(swing), delta)
+                target = quat.mul_tuple(dst_rest, delta)
+            value = quat.slerp_tuple(dst_rest, target, c.weight)
             done[c.node] = value
             if memo and value != dst_rest:
                 memo.clear()  # world transforms below it may have moved
@@ -640,8 +563,9 @@ class NodeConstraintStage:
                 continue
             g = self._g[c.node]
             # q = G · L⁻¹ · local · G⁻¹
-            rotations[chan] = _mul(
-                _mul(g, _conj(self._rest[c.node])), _mul(solved[c.node], _conj(g))
+            rotations[chan] = quat.mul_tuple(
+                quat.mul_tuple(g, quat.conj_tuple(self._rest[c.node])),
+                quat.mul_tuple(solved[c.node], quat.conj_tuple(g)),
             )
             mask[chan] = True
         return with_joint_rotations(pose, rotations, mask)

@@ -21,7 +21,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import numpy.typing as npt
 
-from woz_app.motion.base import Motion
+from woz_app.motion.base import Motion, wrap
 from woz_app.motion.errors import MotionError
 from woz_app.motion.pose import ChannelLayout, Pose
 
@@ -61,7 +61,6 @@ class StagedMotion(Motion):
     def __init__(self, motion: Motion, stages: Sequence[PoseStage], *, name: str | None = None):
         if not isinstance(motion, Motion):
             raise MotionError(f"StagedMotion: {motion!r} is not a motion")
-        self.child = motion
         self.stages = tuple(stages)
         self.name = name if name is not None else motion.name  # it stands for the motion
         joints: list[str] = []
@@ -71,10 +70,11 @@ class StagedMotion(Motion):
             joints.extend(stage_joints)
             morphs.extend(stage_morphs)
         layout: ChannelLayout = motion.layout.extended(joints, morphs)
-        self.layout = motion.layout
+        self.layout = layout
         self._last_t: float | None = None
-        motion.adopt(self)
-        self.set_layout(layout)  # the motion's poses then already hold the stages' channels
+        # it stands for the motion (the desk plays clips on that): the motion moves onto the
+        # stages' layout in place, so its poses already hold their channels; copied if owned
+        self.child = wrap(motion, layout)
 
     @property
     def children(self) -> Sequence[Motion]:

@@ -41,8 +41,9 @@ import numpy as np
 
 from woz_app.character.model import Character
 from woz_app.character.pose_stages import with_joint_rotations
-from woz_app.character.quat import FloatArray, quat_mul, quat_to_matrix3
 from woz_app.character.skeleton import Skeleton
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray
 from woz_app.motion.pose import ChannelLayout, Pose
 
 __all__ = [
@@ -52,7 +53,6 @@ __all__ = [
     "arm_drop_deg",
     "relaxed_stance",
     "relaxed_stance_stages",
-    "shortest_arc",
 ]
 
 STANCE_OFF: Final = "rest"
@@ -104,17 +104,17 @@ def _arm(
 ) -> _Arm:
     """Return the upper- and lower-arm rotations of one side for one drop angle."""
     target = _target(sign, drop_deg, forward_deg)
-    q_upper = shortest_arc(rest_upper, target)
+    q_upper = quat.arc(rest_upper, target)
     if rest_fore is None:
         return _Arm(q_upper, None, target, target)
-    now = _rotate(q_upper, rest_fore)  # the forearm after the upper arm turned
+    now = quat.rotate(q_upper, rest_fore)  # the forearm after the upper arm turned
     front = _unit(_FORWARD - float(np.dot(_FORWARD, target)) * target)
     if front is None or elbow_deg == 0.0:
         return _Arm(q_upper, None, target, now)
     bend = math.radians(elbow_deg)
     goal = math.cos(bend) * target + math.sin(bend) * front
-    world = quat_mul(shortest_arc(now, goal), q_upper)  # the forearm's world-aligned delta
-    return _Arm(q_upper, quat_mul(_conj(q_upper), world), target, goal)
+    world = quat.mul(quat.arc(now, goal), q_upper)  # the forearm's world-aligned delta
+    return _Arm(q_upper, quat.mul(quat.conj(q_upper), world), target, goal)
 
 
 def arm_drop_deg(direction: FloatArray) -> float:
@@ -131,35 +131,6 @@ def _unit(v: FloatArray) -> FloatArray | None:
         return None
     out: FloatArray = v / n
     return out
-
-
-def shortest_arc(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Return the smallest rotation ``(4,)`` turning unit vector ``a`` onto unit vector ``b``.
-
-    Opposite vectors give a half turn about an axis perpendicular to ``a``.  (Used by
-    :mod:`woz_app.character.node_constraints` too; a candidate for the shared quaternion
-    helpers.)
-    """
-    c = float(np.dot(a, b))
-    axis = np.cross(a, b)
-    if c < -1.0 + 1e-9:  # opposite: any perpendicular axis
-        perp = np.cross(a, [1.0, 0.0, 0.0])
-        if float(np.linalg.norm(perp)) < 1e-6:
-            perp = np.cross(a, [0.0, 1.0, 0.0])
-        perp = perp / np.linalg.norm(perp)
-        return np.array([perp[0], perp[1], perp[2], 0.0])
-    q = np.array([axis[0], axis[1], axis[2], 1.0 + c])
-    out: FloatArray = q / np.linalg.norm(q)
-    return out
-
-
-def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
-    out: FloatArray = quat_to_matrix3(q) @ v
-    return out
-
-
-def _conj(q: FloatArray) -> FloatArray:
-    return np.array([-q[0], -q[1], -q[2], q[3]])
 
 
 def _target(side_sign: float, drop_deg: float, forward_deg: float) -> FloatArray:

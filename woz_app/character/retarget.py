@@ -24,52 +24,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from woz_app.character.quat import FloatArray, quat_conj, quat_mul, quat_to_matrix3
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray
 
-__all__ = [
-    "heading_split",
-    "local_deltas",
-    "make_continuous",
-    "quat_rotate",
-    "yaw_quat",
-]
-
-
-def make_continuous(q: FloatArray) -> FloatArray:
-    """Flip signs along axis 0 so consecutive quaternions lie in one hemisphere.
-
-    Parameters
-    ----------
-    q
-        ``(n, 4)`` unit quaternions over time (or ``(n, m, 4)``: per channel).
-
-    Returns
-    -------
-    ndarray
-        A copy with ``q[i] · q[i-1] >= 0`` for every ``i`` (the same rotations).
-    """
-    out = np.array(q, dtype=np.float64, copy=True)
-    if out.shape[0] < 2:
-        return out
-    dots = np.sum(out[1:] * out[:-1], axis=-1)
-    flips = np.cumsum(dots < 0, axis=0) % 2 == 1
-    out[1:][flips] *= -1.0
-    return out
-
-
-def quat_rotate(q: FloatArray, v: FloatArray) -> FloatArray:
-    """Rotate vectors ``v`` (``(..., 3)``) by quaternions ``q`` (``(..., 4)``), broadcasting."""
-    m = quat_to_matrix3(np.asarray(q, dtype=np.float64))
-    return np.asarray(np.einsum("...ij,...j->...i", m, v), dtype=np.float64)
-
-
-def yaw_quat(angle: FloatArray) -> FloatArray:
-    """Quaternions ``(..., 4)`` of rotations by ``angle`` radians about +Y."""
-    a = np.asarray(angle, dtype=np.float64) * 0.5
-    out = np.zeros((*a.shape, 4))
-    out[..., 1] = np.sin(a)
-    out[..., 3] = np.cos(a)
-    return out
+__all__ = ["heading_split", "local_deltas"]
 
 
 def heading_split(q: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -90,13 +48,13 @@ def heading_split(q: FloatArray) -> tuple[FloatArray, FloatArray]:
         ``(heading, remainder)``, both ``(n, 4)``, sign-continuous over time.
     """
     q = np.asarray(q, dtype=np.float64).reshape(-1, 4)
-    forward = quat_rotate(q, np.array([0.0, 0.0, 1.0]))
+    forward = quat.rotate(q, np.array([0.0, 0.0, 1.0]))
     flat = np.hypot(forward[:, 0], forward[:, 2])
     yaw = np.arctan2(forward[:, 0], forward[:, 2])
     twist = 2.0 * np.arctan2(q[:, 1], q[:, 3])
     yaw = np.where(flat > 1e-3, yaw, twist)
-    heading = make_continuous(yaw_quat(yaw))
-    rest = make_continuous(quat_mul(quat_conj(heading), q))
+    heading = quat.make_continuous(quat.from_yaw(yaw))
+    rest = quat.make_continuous(quat.mul(quat.conj(heading), q))
     return heading, rest
 
 
@@ -120,6 +78,6 @@ def local_deltas(
     out: dict[str, FloatArray] = {}
     for name, d in world.items():
         p = parent.get(name)
-        q = d if p is None else quat_mul(quat_conj(world[p]), d)
-        out[name] = make_continuous(q)
+        q = d if p is None else quat.mul(quat.conj(world[p]), d)
+        out[name] = quat.make_continuous(q)
     return out

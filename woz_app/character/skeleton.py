@@ -27,17 +27,10 @@ import numpy as np
 import numpy.typing as npt
 
 from woz_app.character.errors import CharacterError
-from woz_app.character.quat import (
-    FloatArray,
-    IntArray,
-    compose_trs,
-    quat_conj,
-    quat_mul,
-    quat_normalize,
-    rotation_of,
-)
 from woz_app.errors import InputLimitError
 from woz_app.limits import Limits, current_limits
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray, IntArray
 from woz_app.motion.pose import ChannelLayout, Pose
 
 __all__ = ["LocalTRS", "Skeleton", "node_depths"]
@@ -122,7 +115,7 @@ class Skeleton:
         r = (
             np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
             if rotations is None
-            else quat_normalize(np.asarray(rotations, dtype=np.float64).reshape(n, 4))
+            else quat.normalize(np.asarray(rotations, dtype=np.float64).reshape(n, 4))
         )
         s = np.ones((n, 3)) if scales is None else np.asarray(scales, np.float64).reshape(n, 3)
         self.rest = LocalTRS(t, r, s)
@@ -143,15 +136,15 @@ class Skeleton:
             if not np.all(np.isfinite(arr)):
                 raise CharacterError(f"skeleton: rest {label} contain non-finite numbers")
         self._levels = _depth_levels(self.parents)
-        self.rest_local: FloatArray = compose_trs(t, r, s)
+        self.rest_local: FloatArray = quat.compose_trs(t, r, s)
         """``(n, 4, 4)`` rest local matrices."""
         self.rest_global: FloatArray = self.global_matrices(self.rest)
         """``(n, 4, 4)`` rest global matrices in character space."""
         _check_globals(self.rest_global, self.names, limits or current_limits())
-        self.rest_global_rotation: FloatArray = rotation_of(self.rest_global)
+        self.rest_global_rotation: FloatArray = quat.rotation_of(self.rest_global)
         """``(n, 4)`` rotation parts of the rest global matrices (``G`` of the convention)."""
         # L · G⁻¹ per node, so that local = (L·G⁻¹) · q · G
-        self._pre: FloatArray = quat_mul(self.rest.rotations, quat_conj(self.rest_global_rotation))
+        self._pre: FloatArray = quat.mul(self.rest.rotations, quat.conj(self.rest_global_rotation))
         self._layout_cache: dict[ChannelLayout, tuple[IntArray, IntArray]] = {}
 
     # ------------------------------------------------------------------ names
@@ -206,7 +199,7 @@ class Skeleton:
             Local TRS per node, or ``(n, 4, 4)`` local matrices.
         """
         mats = (
-            compose_trs(local.translations, local.rotations, local.scales)
+            quat.compose_trs(local.translations, local.rotations, local.scales)
             if isinstance(local, LocalTRS)
             else local
         )
@@ -246,7 +239,7 @@ class Skeleton:
             c, nd = chans[defined], nodes[defined]
             if c.size:
                 q = pose.rotations[c]
-                out[nd] = quat_mul(quat_mul(self._pre[nd], q), self.rest_global_rotation[nd])
+                out[nd] = quat.mul(quat.mul(self._pre[nd], q), self.rest_global_rotation[nd])
         return out
 
     def local_from_pose(self, pose: Pose) -> LocalTRS:
@@ -266,8 +259,8 @@ class Skeleton:
         mats = self.global_matrices(
             LocalTRS(self.rest.translations, local_rotations, self.rest.scales)
         )
-        world = rotation_of(mats[node])
-        return quat_mul(world, quat_conj(self.rest_global_rotation[node]))
+        world = quat.rotation_of(mats[node])
+        return quat.mul(world, quat.conj(self.rest_global_rotation[node]))
 
     def __repr__(self) -> str:
         return (

@@ -42,9 +42,9 @@ from typing import Any
 import numpy as np
 
 from woz_app.character.errors import CharacterError
-from woz_app.character.quat import IntArray
 from woz_app.character.skeleton import node_depths
 from woz_app.limits import Limits, current_limits
+from woz_app.motion.arrays import IntArray
 
 __all__ = [
     "Collider",

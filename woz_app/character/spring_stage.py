@@ -67,17 +67,11 @@ import numpy as np
 
 from woz_app.character.model import Character
 from woz_app.character.pose_stages import PoseStage, with_joint_rotations
-from woz_app.character.quat import (
-    FloatArray,
-    IntArray,
-    quat_conj,
-    quat_mul,
-    quat_to_matrix3,
-)
 from woz_app.character.skeleton import LocalTRS
 from woz_app.character.spring_bones import LEAF_TAIL_M
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray, IntArray
 from woz_app.motion.pose import BoolArray, ChannelLayout, Pose
-from woz_app.motion.quat import mul as qmul
 
 __all__ = ["MAX_GAP_S", "REFERENCE_STEP", "SpringBoneStage", "spring_bone_stages"]
 
@@ -109,40 +103,6 @@ def _place(frames: Frames, index: IntArray, local: FloatArray) -> FloatArray:
     """World positions of points ``local`` (``(k, 3)``) in the frames ``index``."""
     rot, pos, sc = frames
     return pos[index] + sc[index] * _mv(rot[index], local)
-
-
-def _quadratic_form() -> FloatArray:
-    """``(16, 9)``: ``R(q).ravel() = (q ⊗ q).ravel() @ M`` for unit quaternions ``(x, y, z, w)``.
-
-    The rotation matrix of a unit quaternion is a quadratic form in it,
-    ``R = (w² − |v|²)·I + 2·v·vᵀ + 2·w·[v]×``; ``M`` holds its coefficients, so that a stack
-    of matrices costs one outer product and one matrix product.
-    """
-
-    def homogeneous(q: FloatArray) -> FloatArray:
-        v, w = q[:3], q[3]
-        skew = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-        out: FloatArray = (w * w - v @ v) * _EYE + 2.0 * np.outer(v, v) + 2.0 * w * skew
-        return out
-
-    basis = np.eye(4)
-    m = np.zeros((4, 4, 9))
-    for i in range(4):
-        m[i, i] = homogeneous(basis[i]).ravel()
-        for j in range(i + 1, 4):
-            both = homogeneous(basis[i] + basis[j]) - homogeneous(basis[i]) - homogeneous(basis[j])
-            m[i, j] = m[j, i] = 0.5 * both.ravel()
-    return m.reshape(16, 9)
-
-
-_QUADRATIC: Final = _quadratic_form()
-
-
-def _quat_matrices(q: FloatArray) -> FloatArray:
-    """Rotation matrices ``(k, 3, 3)`` of unit quaternions ``(k, 4)``."""
-    k = q.shape[0]
-    out: FloatArray = ((q[:, :, None] * q[:, None, :]).reshape(k, 16) @ _QUADRATIC).reshape(k, 3, 3)
-    return out
 
 
 class _Drivers:
@@ -443,8 +403,8 @@ class SpringBoneStage:
         )
         grot = skel.rest_global_rotation[self._node]
         # pose q = G · L⁻¹ · local · G⁻¹
-        self._pre: FloatArray = quat_mul(grot, quat_conj(skel.rest.rotations[self._node]))
-        self._post: FloatArray = quat_conj(grot)
+        self._pre: FloatArray = quat.mul(grot, quat.conj(skel.rest.rotations[self._node]))
+        self._post: FloatArray = quat.conj(grot)
         self._index_cache: dict[ChannelLayout, IntArray] = {}
         self._held: tuple[FloatArray, FloatArray, Frames | None] | None = None
         self._lv: list[_Level] = [
@@ -496,7 +456,7 @@ class SpringBoneStage:
         globals_ = skel.global_matrices(LocalTRS(skel.rest.translations, local, skel.rest.scales))
         root = np.eye(4)
         if pose.has_root:
-            root[:3, :3] = quat_to_matrix3(pose.root_rotation)
+            root[:3, :3] = quat.to_matrix(pose.root_rotation)
             root[:3, 3] = pose.root_position
         drv = self._driver_state(globals_, root)
         held_l = local[self._node]
@@ -504,7 +464,7 @@ class SpringBoneStage:
         if self._held is None or not np.array_equal(self._held[0], key):
             # the driving rotations of the spring joints (and of the nodes skipped between
             # them): usually the same call after call
-            self._held = (key, quat_to_matrix3(held_l), self._relative(globals_))
+            self._held = (key, quat.to_matrix(held_l), self._relative(globals_))
         _, held_m, rel = self._held
         h = self.step
         if self._t0 is None or t < self._last_t or self._drv_prev is None:
@@ -530,7 +490,7 @@ class SpringBoneStage:
         assert self._t0 is not None
         alpha = min(max((t - self._t0) / h - self._k, 0.0), 1.0)
         q_ft = self._walk(drv.frames, held_m, rel, alpha=alpha)
-        return self._write(pose, qmul(held_l, q_ft))
+        return self._write(pose, quat.mul(held_l, q_ft))
 
     # ------------------------------------------------------------------ internals
     def _driver_state(self, globals_: FloatArray, root: FloatArray) -> _Drivers:
@@ -675,7 +635,7 @@ class SpringBoneStage:
             if not step:
                 q_out[a:b] = q
             if li < last:
-                w_rot[a:b] = ri @ _quat_matrices(q)
+                w_rot[a:b] = ri @ quat.to_matrix(q)
                 w_pos[a:b] = head
                 w_sc[a:b] = ps * lv.s_mean
         if step:
@@ -693,7 +653,7 @@ class SpringBoneStage:
                 self._index_cache[layout] = idx
         rotations = pose.rotations.copy()
         mask = pose.joint_mask.copy()
-        rotations[idx] = qmul(qmul(self._pre, local), self._post)
+        rotations[idx] = quat.mul(quat.mul(self._pre, local), self._post)
         mask[idx] = True
         return with_joint_rotations(pose, rotations, mask)
 

@@ -29,7 +29,8 @@ from woz_app.character.animation import animated_state
 from woz_app.character.deform import Deformer
 from woz_app.character.errors import CharacterError
 from woz_app.character.model import Character
-from woz_app.character.quat import FloatArray, quat_to_matrix3
+from woz_app.motion import quat
+from woz_app.motion.arrays import FloatArray
 
 __all__ = ["clip_durations", "deformed_vertices", "joint_list", "summarise"]
 
@@ -56,7 +57,7 @@ def deformed_vertices(
         pose = Keyframes(_listed_clip(character, clip)).sample(time)
         pos, _ = d.deform_pose(pose)
         world = np.eye(4)
-        world[:3, :3] = quat_to_matrix3(np.asarray(pose.root_rotation, dtype=np.float64))
+        world[:3, :3] = quat.to_matrix(np.asarray(pose.root_rotation, dtype=np.float64))
         world[:3, 3] = pose.root_position
         m = character.file_from_character @ world
         return np.asarray(pos.astype(np.float64) @ m[:3, :3].T + m[:3, 3], dtype=np.float64)

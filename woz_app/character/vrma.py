@@ -22,7 +22,7 @@ from woz_app.character.container import GltfDocument
 from woz_app.character.gltf import load_model
 from woz_app.character.gltf_clips import animation_clip
 from woz_app.character.model import AnimationChannel
-from woz_app.character.quat import FloatArray
+from woz_app.motion.arrays import FloatArray
 from woz_app.motion.clip import ClipData, Interpolation, Track
 from woz_app.motion.errors import ClipError
 from woz_app.motion.names import HUMANOID_BONES

@@ -19,7 +19,7 @@ from typing import Final
 
 import numpy as np
 
-from woz_app.motion import Pose
+from woz_app.motion import Pose, quat
 from woz_app.motion.pose import FloatArray
 from woz_app.session import Event, Source
 
@@ -35,29 +35,9 @@ GAZE_CHAIN: Final = ("hips", "spine", "chest", "upperChest", "neck", "head")
 """Joints from the hips to the head, parent first."""
 
 
-def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
-    """Rotate vector ``v`` by unit quaternion ``q`` ``(x, y, z, w)``."""
-    u, w = q[:3], float(q[3])
-    out: FloatArray = v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
-    return out
-
-
-def _mul(a: FloatArray, b: FloatArray) -> FloatArray:
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return np.array(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ]
-    )
-
-
 def heading_deg(pose: Pose) -> float:
     """Return the heading about +Y in degrees, in ``(-180, 180]``; 0 = facing +Z."""
-    forward = _rotate(pose.root_rotation, np.array([0.0, 0.0, 1.0]))
+    forward = quat.rotate(pose.root_rotation, np.array([0.0, 0.0, 1.0]))
     if abs(forward[0]) < 1e-12 and abs(forward[2]) < 1e-12:
         return 0.0  # facing straight up or down: heading undefined
     return math.degrees(math.atan2(float(forward[0]), float(forward[2])))
@@ -71,13 +51,13 @@ def gaze_direction(pose: Pose) -> FloatArray:
     """
     q = pose.root_rotation
     for joint in GAZE_CHAIN:
-        q = _mul(q, pose.rotation(joint))
+        q = quat.mul(q, pose.rotation(joint))
     left, right = pose.rotation("leftEye"), pose.rotation("rightEye")
     if float(np.dot(left, right)) < 0:
         right = -right
     eye = left + right
     eye = eye / float(np.linalg.norm(eye))
-    direction = _rotate(_mul(q, eye), np.array([0.0, 0.0, 1.0]))
+    direction = quat.rotate(quat.mul(q, eye), np.array([0.0, 0.0, 1.0]))
     unit: FloatArray = direction / float(np.linalg.norm(direction))
     return unit
 

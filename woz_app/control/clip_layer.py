@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from woz_app.motion import ClipData, Keyframes, Motion, Pose, Reposition, quat
+from woz_app.motion import ClipData, Keyframes, Motion, Pose, Reposition, adopt, quat
 from woz_app.motion.ops import override
 from woz_app.motion.pose import FloatArray
 from woz_app.motion.transition import Fade
@@ -95,7 +95,7 @@ class ClipLayer(Motion):
     ) -> None:
         if not (math.isfinite(blend) and blend >= 0.0):
             raise ValueError(f"ClipLayer: blend must be >= 0 seconds, got {blend}")
-        self.base = base
+        self.base = adopt(base, base.layout)  # a private copy when another parent owns it
         self.blend = float(blend)
         self.name = name
         joints = [j for c in clips for j in c.rotations]
@@ -218,7 +218,7 @@ class ClipLayer(Motion):
         if not self._offset:
             return base
         q = self._offset_q
-        rp = self._offset_p + _rotate(q, base.root_position)
+        rp = self._offset_p + quat.rotate(q, base.root_position)
         rr = quat.mul(q, base.root_rotation)
         return Pose(
             base.layout, base.rotations, base.joint_mask, base.weights, base.morph_mask, rp, rr
@@ -231,7 +231,7 @@ class ClipLayer(Motion):
             return
         raw = self.base.sample(t)
         q = quat.mul(quat.yaw(clip_pose.root_rotation), quat.conj(quat.yaw(raw.root_rotation)))
-        p = clip_pose.root_position - _rotate(q, raw.root_position)
+        p = clip_pose.root_position - quat.rotate(q, raw.root_position)
         p[1] = 0.0  # the height stays the base's own
         self._offset_p, self._offset_q, self._offset = p, q, True
 
@@ -298,12 +298,3 @@ class ClipLayer(Motion):
         active.start += d * math.floor(u / d)
         active.motion.start_from(self._carried(self.base.sample(t)))
         self._capture(t, current, self._window(active.motion))
-
-
-def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
-    """Rotate the vector ``v`` (3,) by the unit quaternion ``q`` (4,)."""
-    u = q[:3]
-    w = float(q[3])
-    t = 2.0 * np.cross(u, v)
-    out: FloatArray = v + w * t + np.cross(u, t)
-    return out

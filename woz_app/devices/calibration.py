@@ -41,6 +41,7 @@ from scipy.spatial.transform import Rotation
 from woz_app.control.input_samples import Quat, Vec3
 from woz_app.devices.errors import CalibrationError
 from woz_app.limits import current_limits
+from woz_app.motion import quat
 from woz_app.safe_files import decode_text, parse_toml, read_bytes
 
 __all__ = ["Calibration"]
@@ -76,17 +77,6 @@ def _axis_matrix(axes: Axes) -> npt.NDArray[np.float64]:
         used.add(letter)
         matrix[row, _AXIS_INDEX[letter]] = sign
     return matrix
-
-
-def _quat_mul(a: Quat, b: Quat) -> Quat:
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    )
 
 
 def _as_quat(values: Any) -> Quat:
@@ -156,7 +146,7 @@ class Calibration:
         # Q_scene = R A' Q A'ᵀ  ↔  q_r q_a q conj(q_a).
         proper = axis_matrix if np.linalg.det(axis_matrix) > 0 else -axis_matrix
         q_a = _as_quat(Rotation.from_matrix(proper).as_quat())
-        object.__setattr__(self, "_pre", _quat_mul(rotation, q_a))
+        object.__setattr__(self, "_pre", quat.mul_tuple(rotation, q_a))
         object.__setattr__(self, "_post", (-q_a[0], -q_a[1], -q_a[2], q_a[3]))
 
     @classmethod
@@ -188,7 +178,7 @@ class Calibration:
 
     def apply_orientation(self, orientation: Sequence[float]) -> Quat:
         """Map a tracker orientation ``(x, y, z, w)`` (unit) to scene space (unit)."""
-        return _quat_mul(_quat_mul(self._pre, _as_quat(orientation)), self._post)
+        return quat.mul_tuple(quat.mul_tuple(self._pre, _as_quat(orientation)), self._post)
 
     def apply(
         self, position: Sequence[float], orientation: Sequence[float] | None = None

@@ -38,12 +38,16 @@ error): ``Choice``, ``RandomChoice``, ``FSM``, ``LookAt`` (an earlier time reset
 snaps to the target), ``Loop`` over a live child or with ``accumulate_root``, ``Input``, and
 anything containing one of these or a random parameter.
 Every random draw comes from the tree's seeded generators (:meth:`Node.seed`), so equal
-seeds, inputs, events and sample times give identical poses.
+seeds, inputs, events and sample times give identical poses (a node never seeded draws from
+fresh entropy).
+
+Composition never changes a child: a subtree given to two parents (or twice to one) is
+stored once as is and otherwise as a private copy (:func:`adopt`, :mod:`.tree_copy`).
 """
 
 from __future__ import annotations
 
-from woz_app.motion.base import Motion, align_layouts
+from woz_app.motion.base import Motion, adopt, adopt_all, wrap
 from woz_app.motion.behaviour_file import Behaviour, load_behaviour, parse_behaviour
 from woz_app.motion.choice import FSM, Choice, RandomChoice, State, Transition
 from woz_app.motion.clip import ClipData, Interpolation, Track, load_clip_json, save_clip_json
@@ -56,6 +60,7 @@ from woz_app.motion.motion_graph import MotionGraph
 from woz_app.motion.node import Node
 from woz_app.motion.params import Normal, Number, Random, Uniform, normal, parse_number, uniform
 from woz_app.motion.pca import PCA, PCAModel
+from woz_app.motion.plan import compile_tree, sample_all
 from woz_app.motion.pose import ChannelLayout, Pose
 from woz_app.motion.primitives import Procedural, Zero
 from woz_app.motion.sequence import Sequence
@@ -121,13 +126,17 @@ __all__ = [
     "Transition",
     "Uniform",
     "Zero",
-    "align_layouts",
+    "adopt",
+    "adopt_all",
     "as_signal",
+    "compile_tree",
     "load_behaviour",
     "load_clip_json",
     "normal",
     "parse_behaviour",
     "parse_number",
+    "sample_all",
     "save_clip_json",
     "uniform",
+    "wrap",
 ]

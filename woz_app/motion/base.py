@@ -20,18 +20,18 @@ and calls :meth:`Motion.handle_event` on each.
 from __future__ import annotations
 
 import math
-import weakref
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Protocol, Self
 
 from woz_app.motion.node import Node
 from woz_app.motion.pose import ChannelLayout, Pose
+from woz_app.motion.tree_copy import copy_tree
 
 if TYPE_CHECKING:
     from woz_app.motion.signals import Signal
 
-__all__ = ["Motion", "SamplePlan", "align_layouts"]
+__all__ = ["Motion", "SamplePlan", "adopt", "adopt_all", "union_layout", "wrap"]
 
 
 class SamplePlan(Protocol):
@@ -57,7 +57,6 @@ class Motion(Node, ABC):
 
     layout: ChannelLayout
     name: str | None = None
-    _parents: list[weakref.ref[Motion]] | None = None
     _plan: SamplePlan | None = None
     """The compiled plan that samples this subtree, set by :func:`woz_app.motion.plan.compile`;
     motion kinds the compiler handles hand their ``sample`` to it when it is set."""
@@ -96,9 +95,11 @@ class Motion(Node, ABC):
     def set_layout(self, layout: ChannelLayout) -> None:
         """Move this tree onto ``layout`` (a superset of its names), in place, once.
 
-        Combinators call it at construction so that every motion of a tree shares one layout
-        and sampling never re-indexes.  Subclasses with layout-dependent precomputed data
-        override :meth:`_layout_changed`.
+        Moves this motion and its children only (a child lies in no other tree: parents store
+        private copies, :func:`adopt`).  Parents call it on the children they own at
+        construction so that every motion of a tree shares one layout and sampling never
+        re-indexes.  Subclasses with layout-dependent precomputed data override
+        :meth:`_layout_changed`.
         """
         if layout is self.layout:
             return
@@ -107,17 +108,14 @@ class Motion(Node, ABC):
         self._layout_changed()
         for child in self.children:
             child.set_layout(layout)
-        # a shared sub-tree moved by one parent moves every parent that adopted it
-        for ref in self._parents or ():
-            parent = ref()
-            if parent is not None:
-                parent.set_layout(layout)
 
-    def adopt(self, parent: Motion) -> None:
-        """Record ``parent`` so that a later :meth:`set_layout` of this motion moves it too."""
-        if self._parents is None:
-            self._parents = []
-        self._parents.append(weakref.ref(parent))
+    def copy_tree(self) -> Self:
+        """Return a private deep copy of this tree (:func:`woz_app.motion.tree_copy.copy_tree`).
+
+        The copy shares immutable data and live inputs, copies live state, has no compiled
+        plan, and no parent.
+        """
+        return copy_tree(self)
 
     def _layout_changed(self) -> None:
         """Rebuild layout-dependent index arrays (hook: :attr:`layout` changed)."""
@@ -174,25 +172,53 @@ class Motion(Node, ABC):
         return f"<{type(self).__name__}{label} duration={self.duration:g}>"
 
 
-def align_layouts(
-    motions: Sequence[Motion],
-    layout: ChannelLayout | None = None,
-    parent: Motion | None = None,
-) -> ChannelLayout:
-    """Move ``motions`` onto one layout, the union of theirs (and ``layout``), and return it.
+def adopt(child: Motion, layout: ChannelLayout) -> Motion:
+    """Return what a new parent stores for ``child`` on ``layout``, and mark it owned.
 
-    Called by combinators at construction so that sampling never re-indexes poses.  With
-    ``parent`` each motion adopts it afterwards, so that moving a shared
-    child later moves the parent (and its other children) too.
+    That is ``child`` itself when no parent owns it yet and it already lies on ``layout`` (an
+    equal layout is taken over in place: nothing about its samples changes); otherwise a
+    private copy (:meth:`Motion.copy_tree`) moved onto ``layout``, so that building a tree
+    never changes another tree and a subtree used in two places behaves as two independent
+    copies (DESIGN §3.2).
     """
+    if child._owned or (child.layout is not layout and child.layout != layout):
+        child = child.copy_tree()
+    child.set_layout(layout)
+    child._owned = True
+    return child
+
+
+def wrap(child: Motion, layout: ChannelLayout) -> Motion:
+    """Return what a layer that *stands for* ``child`` stores, on ``layout``; mark it owned.
+
+    For the desk's layers over a whole behaviour (an utterance layer, character stages): the
+    caller keeps using ``child`` (it plays clips on it, finds its behaviours), so an unowned
+    ``child`` is moved onto ``layout`` in place, its samples unchanged but for the extra
+    (undefined) channels, rather than copied.  A ``child`` another parent owns is copied as
+    :func:`adopt` does.  Combinators use :func:`adopt`.
+    """
+    if child._owned:
+        child = child.copy_tree()
+    child.set_layout(layout)
+    child._owned = True
+    return child
+
+
+def adopt_all(
+    motions: Sequence[Motion], layout: ChannelLayout | None = None
+) -> tuple[tuple[Motion, ...], ChannelLayout]:
+    """Adopt ``motions`` onto one layout, the union of theirs (and ``layout``).
+
+    Returns the children to store (each as :func:`adopt` gives it, in order) and the layout.
+    With no motions and no ``layout`` the layout is the standard one.
+    """
+    out = union_layout(motions, layout)
+    return tuple(adopt(m, out) for m in motions), out
+
+
+def union_layout(motions: Sequence[Motion], layout: ChannelLayout | None = None) -> ChannelLayout:
+    """Return the union of ``layout`` and the motions' layouts (standard when there are none)."""
     out = layout
     for m in motions:
         out = m.layout if out is None else out.union(m.layout)
-    if out is None:
-        out = ChannelLayout.standard()
-    for m in motions:
-        m.set_layout(out)
-    if parent is not None:
-        for m in motions:
-            m.adopt(parent)
-    return out
+    return ChannelLayout.standard() if out is None else out

@@ -24,11 +24,13 @@ must stay inside the behaviour file's folder (symlinks resolved) unless
 Randomness and inputs
 ---------------------
 Every instance a behaviour makes is seeded from the behaviour's seed (the ``seed=`` argument,
-else the file's ``seed`` attribute, else 0), the definition's name and how many instances of it
-were made before, so the same seed and the same calls give the same samples.  Inputs belong to
-the behaviour: :meth:`Behaviour.feed` reaches every instance, and inside an instance an input is
-read at the time the instance's root was last sampled at (the behaviour's own time), wherever it
-sits in the tree.
+else the file's ``seed`` attribute, else one drawn from fresh entropy at load and recorded in
+:attr:`Behaviour.seed`), the definition's name and how many instances of it were made before,
+so the same seed and the same calls give the same samples: loading again with the recorded
+seed replays a session.  Inputs belong to the behaviour: :meth:`Behaviour.feed` reaches every
+instance (and every copy of one, :mod:`woz_app.motion.tree_copy`), and inside an instance an
+input is read at the time the instance's root was last sampled at (the behaviour's own time),
+wherever it sits in the tree.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ import numpy.typing as npt
 
 from woz_app.errors import InputLimitError, OutsideFolderError, WozError
 from woz_app.limits import Limits, current_limits
-from woz_app.motion.base import Motion
+from woz_app.motion.base import Motion, adopt
 from woz_app.motion.clip import ClipData
 from woz_app.motion.errors import BehaviourError, BehaviourLimitError
 from woz_app.motion.keyframes import ClipLoader, ClipLoaders
@@ -59,7 +61,7 @@ from woz_app.motion.xmlfile.tree import parse_xml
 from woz_app.motion.xmlfile.writer import to_xml
 from woz_app.safe_files import confine, read_bytes
 
-__all__ = ["Behaviour", "InputRoot", "load_behaviour", "parse_behaviour"]
+__all__ = ["Behaviour", "InputRoot", "fresh_seed", "load_behaviour", "parse_behaviour"]
 
 
 class InputRoot(Motion):
@@ -69,7 +71,7 @@ class InputRoot(Motion):
     """
 
     def __init__(self, motion: Motion, clock: RootTime) -> None:
-        self.motion = motion
+        self.motion = adopt(motion, motion.layout)
         self.clock = clock
         self.layout = motion.layout
         self.name = motion.name
@@ -112,7 +114,11 @@ class Behaviour:
     ) -> None:
         self._doc = doc
         self._limits = limits if limits is not None else current_limits()
-        self.seed: int = seed if seed is not None else (doc.seed if doc.seed is not None else 0)
+        if seed is None:
+            seed = doc.seed if doc.seed is not None else fresh_seed()
+        self.seed: int = seed
+        """The seed every instance is drawn from: the one given, else the file's ``seed``,
+        else one drawn from fresh entropy at load (log it to replay the session)."""
         self.base_dir = base_dir
         self._loaders = loaders
         self._clips: dict[int, ClipData] = {}
@@ -323,6 +329,11 @@ class Behaviour:
         )
 
 
+def fresh_seed() -> int:
+    """Return a seed drawn from fresh entropy: a whole number in ``[0, 2**63)``."""
+    return int(np.random.SeedSequence().generate_state(1, np.uint64)[0]) >> 1
+
+
 def _specs(tags: Iterable[TagSpec]) -> Mapping[str, TagSpec]:
     extra = list(tags)
     if not extra:
@@ -361,7 +372,8 @@ def parse_behaviour(
     base_dir
         Folder relative ``src=`` paths start from (default: the current directory).
     seed
-        Overrides the file's ``seed`` attribute.
+        Overrides the file's ``seed`` attribute; with neither, a seed is drawn from fresh
+        entropy and recorded in :attr:`Behaviour.seed`.
     file
         Name used in error messages.
     loaders

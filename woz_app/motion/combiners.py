@@ -1,6 +1,8 @@
 """Combiners: :class:`Add`, :class:`Subtract`, :class:`Blend`, :class:`MultiBlend`, ``Override``.
 
-Each combinator aligns its children on one layout (the union) when it is built.  The duration
+Each combinator aligns its children on one layout (the union) when it is built, storing a
+private copy of a child another parent owns or that lies on another layout
+(:func:`~woz_app.motion.base.adopt`): the child given is never changed.  The duration
 is the longest child's; a shorter child holds its last pose.  Random access when every child
 and weight signal is.  The pose arithmetic and the channel fall-through rules are in
 :mod:`woz_app.motion.ops`.
@@ -29,7 +31,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from woz_app.motion import ops
-from woz_app.motion.base import Motion, align_layouts
+from woz_app.motion.base import Motion, adopt_all
 from woz_app.motion.errors import MotionError
 from woz_app.motion.params import Random
 from woz_app.motion.pose import Pose
@@ -50,9 +52,9 @@ class _Combiner(Motion):
         for c in children:
             if not isinstance(c, Motion):
                 raise MotionError(f"{type(self).__name__}: {c!r} is not a motion")
-        self._children: tuple[Motion, ...] = tuple(children)
         self.name = name
-        self.layout = align_layouts(self._children, parent=self)
+        self._children: tuple[Motion, ...]
+        self._children, self.layout = adopt_all(children)
 
     @property
     def children(self) -> Sequence[Motion]:

@@ -29,7 +29,14 @@ import numpy.typing as npt
 from woz_app.motion.clip import Interpolation, Track
 from woz_app.motion.pose import FloatArray
 
-__all__ = ["ClipSampler", "hemisphere_aligned", "segment_coefficients"]
+__all__ = [
+    "ClipSampler",
+    "hemisphere_aligned",
+    "segment_coefficients",
+    "slerp_tables",
+    "slerps",
+    "track_part",
+]
 
 
 def hemisphere_aligned(values: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -92,6 +99,51 @@ def segment_coefficients(
     coeffs[:-1, :, 2] = -3.0 * p0 - 2.0 * big_m0 + 3.0 * p1 - big_m1
     coeffs[:-1, :, 3] = 2.0 * p0 + big_m0 - 2.0 * p1 + big_m1
     return inv_h, coeffs
+
+
+def slerps(track: Track, is_quat: bool, interpolation: Interpolation | None) -> bool:
+    """Whether a track is slerped: a ``linear`` rotation track with two or more keys."""
+    interp = interpolation or track.interpolation
+    return is_quat and interp is Interpolation.LINEAR and len(track.times) > 1
+
+
+def track_part(
+    track: Track, is_quat: bool, interpolation: Interpolation | None
+) -> tuple[bool, FloatArray]:
+    """Prepare one track for grouped evaluation.
+
+    Returns whether the track is slerped (a ``linear`` rotation track with two or more keys)
+    and its part: the hemisphere-aligned ``(n, 4)`` keys for a slerped track, else the
+    ``(n, 4, width)`` polynomial coefficients ``c0..c3`` per segment.
+    """
+    interp = interpolation or track.interpolation
+    slerp = slerps(track, is_quat, interpolation)
+    values, tin, tout = track.values, track.in_tangents, track.out_tangents
+    if is_quat:
+        values, signs = hemisphere_aligned(values)
+        if tin is not None and tout is not None:
+            tin, tout = tin * signs[:, None], tout * signs[:, None]
+    if slerp:
+        return True, values
+    _, c = segment_coefficients(track.times, values, interp, tin, tout)
+    return False, c.transpose(0, 2, 1)
+
+
+def slerp_tables(
+    keys: Sequence[FloatArray],
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Per-segment slerp tables of rotation tracks sharing key times.
+
+    ``keys``: each track's hemisphere-aligned ``(n, 4)`` keys.  Returns ``q0``, ``q1``
+    (``(n, tracks, 4)``: each segment's start and end key; the last segment is constant),
+    ``theta`` (``(n, tracks)`` radians, at least 1e-9 so that ``sin(sθ)/sin θ → s`` for equal
+    keys without a branch) and ``1 / sin θ``.
+    """
+    q0 = np.stack(keys, axis=1)
+    q1 = np.concatenate([q0[1:], q0[-1:]])
+    d = np.clip(np.einsum("ntj,ntj->nt", q0, q1), -1.0, 1.0)
+    theta = np.maximum(np.arccos(d), 1e-9)
+    return q0, q1, theta, 1.0 / np.sin(theta)
 
 
 class _Group:
@@ -192,22 +244,12 @@ class ClipSampler:
         self.size = int(offsets[-1])
         groups: dict[tuple[bytes, bool], tuple[_Group, list[FloatArray], list[int]]] = {}
         for k, (tr, q) in enumerate(zip(tracks, is_quat, strict=True)):
-            interp = interpolation or tr.interpolation
-            slerp = q and interp is Interpolation.LINEAR and len(tr.times) > 1
+            slerp, part = track_part(tr, q, interpolation)
             key = (tr.times.tobytes(), slerp)
             if key not in groups:
                 groups[key] = (_Group(tr.times, slerp), [], [])
             group, parts, positions = groups[key]
-            values, tin, tout = tr.values, tr.in_tangents, tr.out_tangents
-            if q:
-                values, signs = hemisphere_aligned(values)
-                if tin is not None and tout is not None:
-                    tin, tout = tin * signs[:, None], tout * signs[:, None]
-            if slerp:
-                parts.append(values)
-            else:
-                _, c = segment_coefficients(tr.times, values, interp, tin, tout)
-                parts.append(c.transpose(0, 2, 1))  # (n, 4, width)
+            parts.append(part)
             positions.extend(range(int(offsets[k]), int(offsets[k + 1])))
         self._groups: list[tuple[_Group, slice | npt.NDArray[np.intp]]] = []
         self._multi: list[tuple[_MultiGroup, npt.NDArray[np.intp]]] = []
@@ -235,12 +277,7 @@ class ClipSampler:
                 )
         for group, parts, positions in groups.values():
             if group.slerp:
-                q0 = np.stack(parts, axis=1)  # (n, tracks, 4)
-                q1 = np.concatenate([q0[1:], q0[-1:]])
-                d = np.clip(np.einsum("ntj,ntj->nt", q0, q1), -1.0, 1.0)
-                theta = np.maximum(np.arccos(d), 1e-9)  # sin(sθ)/sin θ → s as θ → 0
-                group.q0, group.q1 = q0, q1
-                group.theta, group.inv_sin = theta, 1.0 / np.sin(theta)
+                group.q0, group.q1, group.theta, group.inv_sin = slerp_tables(parts)
             else:
                 group.coeffs = np.ascontiguousarray(np.concatenate(parts, axis=2))
             pos = np.array(positions, dtype=np.intp)

@@ -276,7 +276,7 @@ class Keyframes(Motion):
         nj = self._n_joint_tracks
         if self._n_rot:
             q = flat[: 4 * self._n_rot].reshape(-1, 4)
-            q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
+            q /= np.sqrt(np.vecdot(q, q))[:, None]
             if self._has_rr:
                 root_rot = q[nj]
         if self._j_all:

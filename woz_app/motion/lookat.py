@@ -94,6 +94,7 @@ from typing import Final, Literal, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from woz_app.motion import quat
 from woz_app.motion.base import Motion
 from woz_app.motion.errors import MotionError
 from woz_app.motion.pose import ChannelLayout, Pose
@@ -112,8 +113,8 @@ EYE_JOINTS: Final = ("leftEye", "rightEye")
 _DEG: Final = math.pi / 180.0
 _MIN_DISTANCE: Final = 0.01  # metres: closer targets are ignored
 
-Quat = tuple[float, float, float, float]
-Vec = tuple[float, float, float]
+Quat = quat.QuatTuple
+Vec = quat.VecTuple
 
 
 class GazeAngles(NamedTuple):
@@ -145,31 +146,6 @@ def yaw_pitch_quat(yaw: float, pitch: float) -> Quat:
     hy, hp = 0.5 * yaw, 0.5 * pitch
     sy, cy, sp, cp = math.sin(hy), math.cos(hy), math.sin(hp), math.cos(hp)
     return (cy * sp, sy * cp, 0.0 - sy * sp, cy * cp)  # (0.0 - x: no -0.0 at rest)
-
-
-def _mul(a: Quat, b: Quat) -> Quat:
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    )
-
-
-def _rotate_inv(q: Quat, v: Vec) -> Vec:
-    """Rotate ``v`` by the inverse of unit quaternion ``q``."""
-    qx, qy, qz, qw = -q[0], -q[1], -q[2], q[3]
-    vx, vy, vz = v
-    tx = 2.0 * (qy * vz - qz * vy)
-    ty = 2.0 * (qz * vx - qx * vz)
-    tz = 2.0 * (qx * vy - qy * vx)
-    return (
-        vx + qw * tx + (qy * tz - qz * ty),
-        vy + qw * ty + (qz * tx - qx * tz),
-        vz + qw * tz + (qx * ty - qy * tx),
-    )
 
 
 def _clamp(x: float, lim: float) -> float:
@@ -404,11 +380,11 @@ class LookAt(Motion):
         for i, f in zip(self._head_idx, self._shares, strict=True):
             q = yaw_pitch_quat(f * head_y * _DEG, f * head_p * _DEG)
             rot[i] = q
-            chain = _mul(chain, q)
+            chain = quat.mul_tuple(chain, q)
         # the gaze direction seen from the head chain, clamped to the eyes' range
         cy, cp = math.cos(gaze_y * _DEG), math.cos(gaze_p * _DEG)
         direction = (math.sin(gaze_y * _DEG) * cp, -math.sin(gaze_p * _DEG), cy * cp)
-        vx, vy, vz = _rotate_inv(chain, direction)
+        vx, vy, vz = quat.rotate_inv_tuple(chain, direction)
         eye_y = _clamp(math.atan2(vx, vz) / _DEG, self.eye_yaw_limit)
         eye_p = _clamp(math.atan2(-vy, math.hypot(vx, vz)) / _DEG, self.eye_pitch_limit)
         if w == 0.0:

@@ -53,7 +53,7 @@ from scipy.ndimage import minimum_filter
 
 from woz_app.motion import ops, quat
 from woz_app.motion.arrays import IntArray
-from woz_app.motion.base import Motion, align_layouts
+from woz_app.motion.base import Motion, adopt_all
 from woz_app.motion.clip import ClipData
 from woz_app.motion.errors import MotionError
 from woz_app.motion.keyframes import Keyframes
@@ -284,22 +284,9 @@ def _placement(old: Pose, new: Pose) -> _Placement:
     The height stays the new clip's own (the offset has no vertical part).
     """
     heading = quat.mul(quat.yaw(old.root_rotation), quat.conj(quat.yaw(new.root_rotation)))
-    offset = old.root_position - _rotate(heading, new.root_position)
+    offset = old.root_position - quat.rotate(heading, new.root_position)
     offset[1] = 0.0
     return offset, heading
-
-
-def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
-    x, y, z, w = (float(c) for c in q)
-    vx, vy, vz = (float(c) for c in v)
-    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
-    return np.array(
-        (
-            vx + w * tx + (y * tz - z * ty),
-            vy + w * ty + (z * tx - x * tz),
-            vz + w * tz + (x * ty - y * tx),
-        )
-    )
 
 
 def _place(pose: Pose, placement: _Placement | None) -> Pose:
@@ -314,7 +301,7 @@ def _place(pose: Pose, placement: _Placement | None) -> Pose:
         pose.joint_mask,
         pose.weights,
         pose.morph_mask,
-        None if rp is None else offset + _rotate(heading, rp),
+        None if rp is None else offset + quat.rotate(heading, rp),
         None if rr is None else quat.mul(heading, rr),
     )
 
@@ -357,8 +344,8 @@ class MotionGraph(Motion):
         self.mode: GraphMode = "random" if mode == "random" else "event"
         self.blend = float(blend)
         self.accumulate_root = bool(accumulate_root)
-        self.clips: tuple[Motion, ...] = tuple(motions)
-        self.layout = align_layouts(self.clips, layout)
+        self.clips: tuple[Motion, ...]
+        self.clips, self.layout = adopt_all(motions, layout)
         self.transitions: tuple[Transition, ...] = (
             tuple(transitions)
             if transitions is not None

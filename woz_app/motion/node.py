@@ -5,8 +5,10 @@ Reset / redraw protocol
 * :meth:`Node.bind_rng` seeds a whole tree: it walks it depth-first in child order and gives
   every node that draws random numbers its own generator, spawned from the one passed in
   (``Generator.spawn``), then restarts the tree.  A node's stream therefore depends only on the
-  seed and its position in the tree, not on how often other nodes drew.  Until a tree is
-  bound, each node uses a generator seeded with 0.
+  seed and its position in the tree, not on how often other nodes drew.  A node of a tree
+  never bound gets its own generator from fresh entropy (``numpy.random.SeedSequence()``) the
+  first time it draws, so two unseeded nodes draw independently (never from a shared default);
+  bind the tree for reproducible draws.
 * :meth:`Node.restart` returns a tree to its initial live state and re-draws every random
   parameter (:mod:`woz_app.motion.params`).  Children restart before their parent, so a
   parent sees its children's new durations.  ``Loop`` restarts its child at each cycle,
@@ -37,8 +39,14 @@ class Node:
     stateful: ClassVar[bool] = False
     """Whether instances hold live state, so that time must move forward."""
 
+    shared_attributes: ClassVar[frozenset[str]] = frozenset()
+    """Attributes a copy (:func:`woz_app.motion.tree_copy.copy_tree`) shares, not copies:
+    live outputs (a decision log) and large data that never changes."""
+
     _rng: np.random.Generator | None = None
     _random: dict[str, Random] | None = None
+    _owned: bool = False
+    """Whether a parent holds this node (then a second parent gets a copy)."""
 
     @property
     def nodes(self) -> Sequence[Node]:
@@ -60,9 +68,9 @@ class Node:
     # ------------------------------------------------------------------ randomness
     @property
     def rng(self) -> np.random.Generator:
-        """Return the node's generator (seeded with 0 until :meth:`bind_rng` is called)."""
+        """Return the node's generator (from fresh entropy until :meth:`bind_rng` is called)."""
         if self._rng is None:
-            self._rng = np.random.default_rng(0)
+            self._rng = np.random.default_rng(np.random.SeedSequence())
         return self._rng
 
     @property

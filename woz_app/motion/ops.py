@@ -227,14 +227,13 @@ def multiblend(poses: list[Pose], weights: FloatArray) -> Pose:
     same_j = all(_same(p.joint_mask, first.joint_mask) for p in poses)
     same_m = all(_same(p.morph_mask, first.morph_mask) for p in poses)
     if same_j:
-        # one channel set (the common case): scalar weights, no per-channel normalisation
+        # one channel set (the common case): scalar weights, normalised first so that tiny
+        # weights (1e-200) do not underflow the sum to the zero quaternion
         heavy = poses[int(np.argmax(wts))].rotations
         acc = np.zeros_like(heavy)
-        for w, p in zip(wts.tolist(), poses, strict=True):
+        for w, p in zip((wts / wsum).tolist(), poses, strict=True):
             if w > 0.0:
-                acc += (np.copysign(w, np.einsum("ij,ij->i", p.rotations, heavy)))[:, None] * (
-                    p.rotations
-                )
+                acc += (np.copysign(w, np.vecdot(p.rotations, heavy)))[:, None] * (p.rotations)
         rot = quat.normalize(acc)
         jmask = first.joint_mask
     else:

@@ -27,7 +27,7 @@ from bisect import bisect_right
 from collections.abc import Sequence as SequenceT
 
 from woz_app.motion import ops
-from woz_app.motion.base import Motion, align_layouts
+from woz_app.motion.base import Motion, adopt_all
 from woz_app.motion.errors import MotionError
 from woz_app.motion.pose import Pose
 
@@ -47,13 +47,13 @@ class Sequence(Motion):
                 raise MotionError(f"Sequence: {c!r} is not a motion")
         if not (math.isfinite(blend) and blend >= 0.0):
             raise MotionError(f"Sequence: blend must be >= 0 seconds, got {blend}")
-        self._children: tuple[Motion, ...] = tuple(children)
         self.blend = float(blend)
         self.name = name
-        self.layout = align_layouts(self._children, parent=self)
-        self._plan()
+        self._children: tuple[Motion, ...]
+        self._children, self.layout = adopt_all(children)
+        self._schedule()
 
-    def _plan(self) -> None:
+    def _schedule(self) -> None:
         """Compute each child's start time and each junction's blend from the durations."""
         starts = [0.0]
         blends: list[float] = []
@@ -74,7 +74,7 @@ class Sequence(Motion):
 
     def on_restart(self) -> None:
         """Re-plan: the children's durations may have been re-drawn."""
-        self._plan()
+        self._schedule()
 
     @property
     def children(self) -> SequenceT[Motion]:

@@ -40,10 +40,10 @@ import numpy as np
 import numpy.typing as npt
 
 from woz_app.motion import ops, quat
-from woz_app.motion.base import Motion
+from woz_app.motion.base import Motion, adopt
 from woz_app.motion.errors import MotionError
 from woz_app.motion.params import Number, Random
-from woz_app.motion.pose import BoolArray, FloatArray, Pose
+from woz_app.motion.pose import BoolArray, ChannelLayout, FloatArray, Pose
 from woz_app.motion.signals import Signal, SignalLike, as_signal
 
 __all__ = ["Mask", "Reposition", "Scale", "SubMotion", "TimeOffset", "TimeScale", "TimeWarp"]
@@ -52,13 +52,14 @@ __all__ = ["Mask", "Reposition", "Scale", "SubMotion", "TimeOffset", "TimeScale"
 class _Filter(Motion):
     """One child; layout and events pass through."""
 
-    def __init__(self, child: Motion, name: str | None) -> None:
+    def __init__(
+        self, child: Motion, name: str | None, layout: ChannelLayout | None = None
+    ) -> None:
         if not isinstance(child, Motion):
             raise MotionError(f"{type(self).__name__}: {child!r} is not a motion")
-        self.child = child
+        self.layout = child.layout if layout is None else layout
+        self.child = adopt(child, self.layout)  # a private copy when owned or moved
         self.name = name
-        self.layout = child.layout
-        child.adopt(self)
 
     @property
     def children(self) -> Sequence[Motion]:
@@ -231,10 +232,9 @@ class Mask(_Filter):
         self.root = bool(root)
         self.exclude = bool(exclude)
         self.keep_root = self.root != self.exclude
-        super().__init__(m, name)
-        layout = m.layout.extended(self.joints, self.morphs)
-        self.layout = layout
-        m.set_layout(layout)
+        if not isinstance(m, Motion):
+            raise MotionError(f"Mask: {m!r} is not a motion")
+        super().__init__(m, name, m.layout.extended(self.joints, self.morphs))
         self._layout_changed()
 
     def _layout_changed(self) -> None:
@@ -288,22 +288,6 @@ class Mask(_Filter):
         return Pose(self.layout, rot, jm, w, mm, rp, rr)
 
 
-def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
-    """Rotate vector ``v`` (3,) by unit quaternion ``q`` (4,)."""
-    # v + 2w(u × v) + 2u × (u × v), in scalar arithmetic (np.cross costs ~10 µs on (3,))
-    x, y, z, w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
-    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
-    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
-    out: FloatArray = np.array(
-        (
-            vx + w * tx + (y * tz - z * ty),
-            vy + w * ty + (z * tx - x * tz),
-            vz + w * tz + (x * ty - y * tx),
-        )
-    )
-    return out
-
-
 class Reposition(_Filter):
     """Moves the child's root path to start at a given place and heading (module docstring)."""
 
@@ -354,7 +338,7 @@ class Reposition(_Filter):
             self._child_start()
         assert self._start_p is not None
         r = self._r
-        rp = self.position + _rotate(r, p.root_position - self._start_p)
+        rp = self.position + quat.rotate(r, p.root_position - self._start_p)
         if self.maintain_up:
             rp[1] = p.root_position[1]
         rr = quat.mul(r, p.root_rotation)

@@ -29,7 +29,7 @@ from typing import Final
 import numpy as np
 
 from woz_app.motion import ops, quat
-from woz_app.motion.base import Motion, align_layouts
+from woz_app.motion.base import Motion, adopt, union_layout
 from woz_app.motion.errors import MotionError
 from woz_app.motion.pose import FloatArray, Pose
 from woz_app.motion.transforms import Reposition
@@ -42,6 +42,10 @@ MAX_SPEED: Final = 5.0
 """Units per second; captured linear and weight velocities are clamped to this."""
 VELOCITY_GAP: Final = 0.25
 """Seconds; a previous output older than this gives no velocity (zero is assumed)."""
+VELOCITY_MIN_GAP: Final = 1e-3
+"""Seconds; a previous output closer than this gives no velocity either: the difference of two
+samples a few ulps apart in time is rounding noise, and divided by that gap it would be a
+full-speed spin in a random direction."""
 MIN_PERIOD: Final = 1e-3
 """Seconds; the shortest time a child plays before an automatic switch."""
 
@@ -105,7 +109,7 @@ class Fade:
             return
         t0, p0 = previous
         dt = t - t0
-        if not (0.0 < dt <= VELOCITY_GAP) or p0.layout is not source.layout:
+        if not (VELOCITY_MIN_GAP <= dt <= VELOCITY_GAP) or p0.layout != source.layout:
             return
         if source.joint_mask.any():
             rel = quat.mul(source.rotations, quat.conj(p0.rotations))
@@ -203,12 +207,15 @@ class Switcher(Motion):
         self.name = name
         self.blend = float(blend)
         self.accumulate_root = bool(accumulate_root)
-        self.layout = align_layouts(list(children))
-        self._slots: tuple[Motion, ...] = tuple(
-            Reposition(c) if accumulate_root else c for c in children
-        )
-        for slot in self._slots:
-            slot.adopt(self)
+        self.layout = layout = union_layout(children)
+        slots: list[Motion] = []
+        for c in children:
+            kid = adopt(c, layout)  # a private copy when owned elsewhere or moved
+            if accumulate_root:
+                kid._owned = False  # handed on to the Reposition that wraps it
+                kid = adopt(Reposition(kid), layout)
+            slots.append(kid)
+        self._slots: tuple[Motion, ...] = tuple(slots)
         self._fade = Fade()
         self._index = 0
         self._start = 0.0

@@ -17,9 +17,8 @@ import numpy as np
 import pyrender
 import trimesh
 
-from woz_app.motion import Pose
+from woz_app.motion import Pose, quat
 from woz_app.motion.arrays import FloatArray
-from woz_app.render.scene import quat_matrix
 
 __all__ = ["PrimitiveFigure"]
 
@@ -168,5 +167,5 @@ def _compose(pose: Pose, joints: Sequence[str]) -> FloatArray:
     """Return the product of the joints' rotation matrices, parent first."""
     out = np.eye(3)
     for joint in joints:
-        out = out @ quat_matrix(pose.rotation(joint))
+        out = out @ quat.to_matrix(pose.rotation(joint))
     return out

@@ -26,11 +26,10 @@ from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-import numpy.typing as npt
 import pyrender
 import trimesh
 
-from woz_app.motion import Pose
+from woz_app.motion import Pose, quat
 from woz_app.motion.arrays import FloatArray
 from woz_app.render.framing import FLOOR_EXTENT_M, clip_planes, drawable_heights
 from woz_app.render.orbit import OrbitCamera
@@ -41,7 +40,6 @@ __all__ = [
     "Lighting",
     "ensure_mesh_bounds",
     "floor_side",
-    "quat_matrix",
     "root_matrix",
 ]
 
@@ -60,22 +58,10 @@ class Drawable(Protocol):
         ...
 
 
-def quat_matrix(q: npt.ArrayLike) -> FloatArray:
-    """Return the 3×3 rotation matrix of a unit quaternion ``(x, y, z, w)``."""
-    x, y, z, w = (float(c) for c in np.asarray(q, dtype=np.float64))
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 def root_matrix(pose: Pose) -> FloatArray:
     """Return the character's world transform ``T(root_position) · R(root_rotation)``."""
     m = np.eye(4)
-    m[:3, :3] = quat_matrix(pose.root_rotation)
+    m[:3, :3] = quat.to_matrix(pose.root_rotation)
     m[:3, 3] = pose.root_position
     return m
 

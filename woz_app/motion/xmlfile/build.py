@@ -92,7 +92,7 @@ class Builder:
         motion-graph transitions), shared by every instance.
     rng
         Draws the random values of attributes fixed at construction (``Attr.once``), in tree
-        order; seeded by the behaviour so builds are reproducible.  Default: seed 0.
+        order; seeded by the behaviour so builds are reproducible.  Default: fresh entropy.
     """
 
     def __init__(
@@ -118,7 +118,7 @@ class Builder:
         self.inputs_read: set[str] = set()
         """Names of the inputs this build read (``$name`` bindings and tags' default inputs)."""
         self.cache = cache
-        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.rng = rng if rng is not None else np.random.default_rng(np.random.SeedSequence())
 
     # ------------------------------------------------------------------ nodes
     def build(self, node: Node) -> Any:
