@@ -364,6 +364,7 @@ def build_desk(
         utterances=utterance_setup(character, clips),
     )
     from woz_app.character.character_stages import with_base_stages, with_secondary_stages
+    from woz_app.motion.plan import compile_tree
 
     motion = with_base_stages(loaded.main if loaded is not None else idle_motion(), character)
     from woz_app.render.framing import STAND_IN, heights_of
@@ -415,9 +416,9 @@ def build_desk(
     layer = ClipLayer(utterances.motion, clips=clips.values())
     player = ClipPlayer(layer, clips, controller.log_gesture)
     # what the participant sees: lookAt maps, constraints and spring bones over everything
-    loop = FrameLoop(
-        with_secondary_stages(layer, character), animation_clock.now, controller, options.rate_hz
-    )
+    staged = with_secondary_stages(layer, character)
+    compile_tree(staged)  # the stages may have moved the behaviour onto a wider layout
+    loop = FrameLoop(staged, animation_clock.now, controller, options.rate_hz)
     loop.tick_hooks.append(utterances.controller.tick)
     from woz_app.gui.desk_living import build_desk_living
     from woz_app.gui.living_docks import build_living_docks

@@ -13,7 +13,7 @@ from woz_app.cli import main
 
 
 def test_json_last_line(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["bench", "engine", "--seconds", "1", "--json"]) == 0
+    assert main(["bench", "engine", "--seconds", "1", "--crowd", "4", "--json"]) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
     result = json.loads(last)
     for key in (
@@ -25,15 +25,22 @@ def test_json_last_line(capsys: pytest.CaptureFixture[str]) -> None:
         "morphs",
         "characters_per_core_at_90hz",
         "characters_per_core_measured",
+        "interpreted_frame_cpu_ms_p50",
+        "interpreted_frame_cpu_ms_p99",
+        "samework_interpreted_us_p50",
+        "samework_compiled_us_p50",
+        "samework_batched_4_us_p50",
+        "characters_per_core_at_90hz_batched",
     ):
         assert key in result
+    assert result["plan_islands"] >= 5  # clips and their blends below the FSMs and choices
     assert result["joints"] >= 55 and result["morphs"] >= 25
     assert result["nodes"] >= 40
     assert result["frames"] == 90
 
 
 def test_table_then_json(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["bench", "engine", "--seconds", "0.5"]) == 0
+    assert main(["bench", "engine", "--seconds", "0.5", "--crowd", "0"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[0].startswith("frame_ms_p50")
     assert json.loads(lines[-1])["frames"] == 45

@@ -97,9 +97,16 @@ def clip(
 
 
 def check(build: Callable[[], Motion], times: list[float] = TIMES) -> Motion:
-    """Compile one copy, interpret another, compare at ``times``; return the compiled one."""
+    """Compile one copy, interpret another, compare at ``times``; return the compiled one.
+
+    A lone clip gets its plan here directly (``compile_tree`` leaves lone leaves alone).
+    """
     compiled, interpreted = build(), build()
-    assert compile_tree(compiled) >= 1
+    if compiled.children:
+        assert compile_tree(compiled) == 1
+    else:
+        assert compile_tree(compiled) == 0
+        compiled._plan = Plan([compiled])
     for t in times:
         assert_same(compiled.sample(t), interpreted.sample(t))
     return compiled
@@ -222,7 +229,7 @@ DYNAMIC: dict[str, tuple[Callable[[], Motion], list[tuple[float, str]], int]] = 
     "choice": (_choice, [(0.4, "b"), (1.3, "a"), (2.2, "b")], 2),
     "fsm": (_fsm, [(0.5, "go_down"), (1.6, "go_up"), (2.0, "go_down")], 2),
     "random choice": (_random_choice, [], 2),
-    "sequence": (_sequence, [], 3),
+    "sequence": (_sequence, [], 2),
     "live loop with a random offset": (_live_loop, [], 1),
 }
 
@@ -389,7 +396,7 @@ def test_sample_all_of_nothing_is_nothing() -> None:
 
 
 def test_a_batch_of_different_structures_is_refused_and_sampled_alone() -> None:
-    a, b = clip(93), clip(94, JOINTS[:1])
+    a, b = TimeScale(clip(93), 1.0), TimeScale(clip(94, JOINTS[:1]), 1.0)
     compile_tree(a)
     compile_tree(b)
     assert isinstance(a._plan, Plan) and isinstance(b._plan, Plan)
@@ -400,10 +407,43 @@ def test_a_batch_of_different_structures_is_refused_and_sampled_alone() -> None:
         assert_same(pb, clip(94, JOINTS[:1]).sample(t), atol=1e-12)
 
 
+def test_lone_clips_keep_the_interpreter_and_a_layout_change_drops_a_plan() -> None:
+    lone = clip(96)
+    assert compile_tree(lone) == 0 and lone._plan is None
+    tree = Add(clip(97), clip(98))
+    assert compile_tree(tree) == 1 and tree._plan is not None
+    tree.set_layout(tree.layout.extended(["tail"]))
+    assert tree._plan is None
+    assert_same(tree.sample(0.3), Add(clip(97), clip(98)).sample(0.3).with_layout(tree.layout))
+
+
 def test_poses_from_a_plan_are_new_values_each_frame() -> None:
-    tree = clip(95)
+    tree = Scale(clip(95), 0.5)
     compile_tree(tree)
     first = tree.sample(0.1)
     held = first.rotations.copy()
     tree.sample(0.7)
     np.testing.assert_array_equal(first.rotations, held)
+
+
+@pytest.mark.parametrize("x", [0.0, 1e-8, 0.01, -0.1, 0.25, 0.4, -0.5, 0.5])
+def test_the_polynomial_sine_of_large_batches_is_sin_to_1e_11(x: float) -> None:
+    from woz_app.motion.plan.keyframe_step import _small_sin
+
+    assert abs(float(_small_sin(np.array([x]))[0]) - math.sin(x)) < 1.3e-11
+
+
+def test_a_large_crowd_batch_equals_each_character_alone() -> None:
+    # 40 characters × 3 fused clips × 55 joints: large enough for the polynomial-sine path
+    from woz_app.bench.crowd import same_work_character
+    from woz_app.motion.plan import clear_plans
+
+    crowd = [same_work_character(0.37 * k % 4.0) for k in range(40)]
+    alone = [same_work_character(0.37 * k % 4.0) for k in range(40)]
+    for m in alone:
+        clear_plans(m)
+    for t in (0.0, 0.41, 1.9, 3.99, 4.0, 7.3):
+        for pose, motion in zip(sample_all(crowd, t), alone, strict=True):
+            assert_same(pose, motion.sample(t))
+    batched = [p for p in crowd[0]._plan._batches.values() if p is not None]  # type: ignore[union-attr]
+    assert [p.batch_size for p in batched] == [40]

@@ -22,8 +22,16 @@ N · 11.11 ms / ``multi_frame_ms_mean``.
 
 ``frame_cpu_ms_p50/p99`` time the same work with :func:`time.thread_time` (CPU time of this
 thread), which leaves out time the OS gave to other processes: on a shared, loaded machine
-the wall-clock p99 mostly measures the neighbours.  ``--profile`` prints a pyinstrument
-profile of the single-character loop to stderr.
+the wall-clock p99 mostly measures the neighbours.  The graph is sampled through its compiled
+plans (``plan_islands`` of them, :mod:`woz_app.motion.plan`); ``interpreted_frame_cpu_ms_p50/
+p99`` are the same work with every plan dropped (up to 20 s).
+
+``--crowd N`` (default 100) adds the same-work crowd of :mod:`woz_app.bench.crowd`, three
+looping clips blended plus an additive one, the work of ``shared/bench``'s three.js mixer:
+``samework_interpreted_us_p50/p99``, ``samework_compiled_us_p50/p99`` (one character),
+``samework_batched_N_us_p50/p99`` (N characters through ``sample_all``), all CPU µs per
+character-frame, and ``characters_per_core_at_90hz_interpreted/compiled/batched``.
+``--profile`` prints a pyinstrument profile of the single-character loop to stderr.
 """
 
 from __future__ import annotations
@@ -38,6 +46,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from woz_app.bench.crowd import crowd_figures
+from woz_app.motion import Motion
+from woz_app.motion.plan import clear_plans
 
 __all__ = ["REFERENCE", "add_arguments", "generate_clips", "load_reference", "measure", "run"]
 
@@ -223,7 +235,11 @@ def _frames(
 
 
 def measure(
-    seconds: float = 60.0, seed: int | None = None, profile: bool = False, characters: int = 8
+    seconds: float = 60.0,
+    seed: int | None = None,
+    profile: bool = False,
+    characters: int = 8,
+    crowd: int = 100,
 ) -> dict[str, Any]:
     """Run the benchmark (see the module docstring) and return its figures."""
     with tempfile.TemporaryDirectory(prefix="woz-bench-") as tmp:
@@ -253,7 +269,16 @@ def measure(
         "characters_per_core_at_90hz_p99": round(budget / p99, 1),
         "characters_per_core_basis": "11.11 ms / frame_ms_mean (p99 variant: / frame_ms_p99)",
         "checksum": round(checksum, 6),
+        "plan_islands": sum(1 for n in main.walk() if isinstance(n, Motion) and n._plan),
     }
+    # the same graph with every plan dropped: what the interpreter alone costs
+    interpreted = behaviour["main"]
+    clear_plans(interpreted)
+    _, interp_cpu, _ = _frames(behaviour, [interpreted], min(seconds, 20.0))
+    result["interpreted_frame_cpu_ms_p50"] = round(float(np.percentile(interp_cpu, 50)), 4)
+    result["interpreted_frame_cpu_ms_p99"] = round(float(np.percentile(interp_cpu, 99)), 4)
+    if crowd > 0:
+        result.update(crowd_figures(crowd, min(seconds, 3.0)))
     if characters > 1:
         # measured: that many independent instances sampled together every frame
         mains = [behaviour["main"] for _ in range(characters)]
@@ -283,6 +308,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="also sample this many characters together (up to 10 s) for a measured "
         "characters-per-core figure (default 8; 1 skips it)",
     )
+    parser.add_argument(
+        "--crowd",
+        type=int,
+        default=100,
+        help="characters of the same-work crowd sampled batched (up to 3 s; default 100; "
+        "0 skips it)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -295,6 +327,7 @@ def run(args: argparse.Namespace) -> int:
             args.seed,
             bool(getattr(args, "profile", False)),
             int(getattr(args, "characters", 8)),
+            int(getattr(args, "crowd", 100)),
         )
     except (WozError, OSError, ValueError) as exc:
         print(f"woz-app bench engine: {exc}", file=sys.stderr)

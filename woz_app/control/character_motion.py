@@ -24,6 +24,7 @@ from woz_app.character.model import Character
 from woz_app.control.idle import idle_motion
 from woz_app.errors import WozError
 from woz_app.motion import Behaviour, ClipLoaders, Motion, load_behaviour
+from woz_app.motion.plan import compile_tree
 
 __all__ = [
     "behaviour_loaders",
@@ -111,4 +112,6 @@ def load_character_motion(
     As :func:`load_character_behaviour`, with the decisions kept in a log of its own.
     """
     loaded = load_character_behaviour(behaviour, character, report, DecisionLog(), seed)
-    return with_base_stages(loaded.main if loaded is not None else idle_motion(), character)
+    motion = with_base_stages(loaded.main if loaded is not None else idle_motion(), character)
+    compile_tree(motion)  # the stages may have moved it onto a wider layout
+    return motion

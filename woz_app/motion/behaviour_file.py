@@ -50,6 +50,7 @@ from woz_app.motion.base import Motion, adopt
 from woz_app.motion.clip import ClipData
 from woz_app.motion.errors import BehaviourError, BehaviourLimitError
 from woz_app.motion.keyframes import ClipLoader, ClipLoaders
+from woz_app.motion.plan import compile_tree
 from woz_app.motion.pose import ChannelLayout, Pose
 from woz_app.motion.signals import Input, Signal
 from woz_app.motion.xmlfile.build import Builder, RootTime
@@ -209,8 +210,10 @@ class Behaviour:
         built = builder.build(node)
         self._built_inputs.update(builder.inputs_read)
         built.seed(np.random.SeedSequence([self.seed, zlib.crc32(name.encode()), k]))
-        if isinstance(built, Motion) and builder.uses_inputs:
-            return InputRoot(built, clock)
+        if isinstance(built, Motion):
+            compile_tree(built)
+            if builder.uses_inputs:
+                return InputRoot(built, clock)
         return built  # type: ignore[no-any-return]
 
     # ------------------------------------------------------------------ public API

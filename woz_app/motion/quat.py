@@ -163,6 +163,8 @@ def mul(a: FloatArray, b: FloatArray) -> FloatArray:
         equal to :func:`mul_tuple`).
     """
     if a.ndim == 2 and b.ndim == 2 and a.shape == b.shape:
+        if len(a) >= _COLUMNS_FROM:
+            return _mul_columns(a, b)
         out: FloatArray = np.matmul(a[:, _IDX] * _SIGN, b[:, :, None])[:, :, 0]
         return out
     if a.ndim == 1 and b.ndim == 1:
@@ -172,6 +174,22 @@ def mul(a: FloatArray, b: FloatArray) -> FloatArray:
     b2 = _stacked(np.broadcast_to(b, shape))
     res: FloatArray = np.matmul(a2[:, _IDX] * _SIGN, b2[:, :, None])[:, :, 0]
     return res.reshape(shape)
+
+
+_COLUMNS_FROM = 512
+"""Rows from which :func:`mul` works column by column (many tiny matrix products cost more)."""
+
+
+def _mul_columns(a: FloatArray, b: FloatArray) -> FloatArray:
+    """:func:`mul` of ``(n, 4)`` arrays by components, in :func:`mul_tuple`'s order."""
+    ax, ay, az, aw = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
+    bx, by, bz, bw = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    out = np.empty(a.shape)
+    out[:, 0] = aw * bx + ax * bw + ay * bz - az * by
+    out[:, 1] = aw * by - ax * bz + ay * bw + az * bx
+    out[:, 2] = aw * bz + ax * by - ay * bx + az * bw
+    out[:, 3] = aw * bw - ax * bx - ay * by - az * bz
+    return out
 
 
 def conj(q: FloatArray) -> FloatArray:

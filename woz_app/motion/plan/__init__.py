@@ -28,13 +28,12 @@ import numpy as np
 
 from woz_app.motion.arrays import FloatArray
 from woz_app.motion.base import Motion
-from woz_app.motion.keyframes import Keyframes
 from woz_app.motion.plan.batch import Channels, PoseBatch
 from woz_app.motion.plan.compiler import can_compile, compile_plan
 from woz_app.motion.plan.steps import NotCompilable
 from woz_app.motion.pose import Pose
 
-__all__ = ["NotCompilable", "Plan", "can_compile", "compile_tree", "sample_all"]
+__all__ = ["NotCompilable", "Plan", "can_compile", "clear_plans", "compile_tree", "sample_all"]
 
 _MAX_BATCHES = 8
 """Batched plans a plan keeps for :func:`sample_all` (one per distinct set of characters)."""
@@ -129,7 +128,7 @@ class Plan:
 def compile_tree(motion: Motion) -> int:
     """Give every maximal compilable subtree of ``motion`` a plan; return how many got one.
 
-    A subtree that is a lone ``Zero`` gets none (the interpreter returns a cached pose).
+    A lone leaf gets none: a clip samples itself as fast as a plan of one step would.
     Calling it again recompiles.  Subtrees that do not compile are left to the interpreter.
     """
     count = 0
@@ -140,7 +139,7 @@ def compile_tree(motion: Motion) -> int:
         if id(node) in seen:
             continue
         seen.add(id(node))
-        if (node.children and can_compile(node)) or _worth_alone(node):
+        if node.children and can_compile(node):
             try:
                 node._plan = Plan([node])
                 count += 1
@@ -151,9 +150,16 @@ def compile_tree(motion: Motion) -> int:
     return count
 
 
-def _worth_alone(node: Motion) -> bool:
-    """Tell whether a leaf is worth a plan of its own: a clip (a lone ``Zero`` is cached)."""
-    return type(node) is Keyframes and can_compile(node)
+def clear_plans(motion: Motion) -> None:
+    """Drop every plan in ``motion``'s tree: the interpreter samples it all again."""
+    seen: set[int] = set()
+    stack: list[Motion] = [motion]
+    while stack:
+        node = stack.pop()
+        if id(node) not in seen:
+            seen.add(id(node))
+            node._plan = None
+            stack.extend(node.children)
 
 
 def sample_all(motions: Sequence[Motion], t: float) -> list[Pose]:

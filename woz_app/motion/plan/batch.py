@@ -29,22 +29,26 @@ class Channels:
         Read-only ``(J,)`` / ``(M,)`` masks in layout order.
     root_position, root_rotation
         Whether the root position / rotation is defined.
+    any_joints, any_morphs
+        Whether any joint / morph is defined (kept, for the per-frame paths).
     """
 
     joints: BoolArray
     morphs: BoolArray
     root_position: bool
     root_rotation: bool
+    any_joints: bool
+    any_morphs: bool
 
     @property
     def any_joint(self) -> bool:
         """Whether at least one joint is defined."""
-        return bool(self.joints.any())
+        return self.any_joints
 
     @property
     def any_morph(self) -> bool:
         """Whether at least one morph is defined."""
-        return bool(self.morphs.any())
+        return self.any_morphs
 
     def same_joints(self, other: Channels) -> bool:
         """Whether both define exactly the same joints."""
@@ -63,7 +67,7 @@ class Channels:
         mm = np.array(morphs, dtype=bool)
         jm.setflags(write=False)
         mm.setflags(write=False)
-        return cls(jm, mm, bool(root_position), bool(root_rotation))
+        return cls(jm, mm, bool(root_position), bool(root_rotation), bool(jm.any()), bool(mm.any()))
 
     def signature(self) -> tuple[bytes, bytes, bool, bool]:
         """Return a hashable summary (the same for plans of the same structure)."""

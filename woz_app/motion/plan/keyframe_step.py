@@ -46,6 +46,25 @@ MAX_KEY_GROUPS = 16
 
 _ROTATIONS = ("joint", "root_rotation")
 
+SMALL_ANGLE = 0.5
+"""Radians; a slerp group whose key-to-key angles are all at most this uses :func:`_small_sin`."""
+_POLY_SIN_MIN = 2048
+"""Elements from which the polynomial sine beats ``np.sin`` (below, call overhead wins)."""
+
+
+def _small_sin(x: FloatArray) -> FloatArray:
+    """``sin x`` for ``|x| <= 0.5`` by its Taylor polynomial to ``x⁹``.
+
+    The first term left out, ``x¹¹/11!``, is below 1.3e-11 there, so a slerp weight
+    ``sin(sθ)/sin θ`` is off by less than 3e-11; with no transcendental call it is about four
+    times faster than ``np.sin`` on large batches.
+    """
+    x2 = x * x
+    out: FloatArray = x * (
+        1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 / 362880.0)))
+    )
+    return out
+
 
 class LookupStep(Step):
     """The segment and its parameter for one key-time array.
@@ -139,6 +158,7 @@ class _Group:
     theta: _Table | None = None
     ends: _Table | None = None
     coeffs: _Table | None = None
+    small_angles: bool = False  # every segment turns at most SMALL_ANGLE (see _small_sin)
 
     def evaluate(self, regs: list[Any]) -> FloatArray:
         """Return the group's values: ``(rows, C, width)``, views where possible."""
@@ -151,13 +171,14 @@ class _Group:
             th = self.theta.rows(idx)  # (R, C)
             e = self.ends.rows(idx)  # (R, 2, 4, C)
             s2 = s[:, None]
-            q = e[:, 0] * np.sin((1.0 - s2) * th)[:, None] + e[:, 1] * np.sin(s2 * th)[:, None]
+            sin = _small_sin if self.small_angles and th.size >= _POLY_SIN_MIN else np.sin
+            q = e[:, 0] * sin((1.0 - s2) * th)[:, None] + e[:, 1] * sin(s2 * th)[:, None]
             out: FloatArray = q.transpose(0, 2, 1)
             return out
         assert self.coeffs is not None
         c = self.coeffs.rows(idx)  # (R, 4, width, C)
-        pw = np.stack([np.ones_like(s), s, s * s, s * s * s], axis=1)[:, None, :]
-        v = np.matmul(pw, c.reshape(r, 4, -1))[:, 0].reshape(r, width, -1)
+        s3 = s[:, None, None]  # Horner over every row's segment: c0 + s(c1 + s(c2 + s c3))
+        v = (c[:, 0] + s3 * (c[:, 1] + s3 * (c[:, 2] + s3 * c[:, 3]))).reshape(r, width, -1)
         poly: FloatArray = v.transpose(0, 2, 1)
         return poly
 
@@ -349,6 +370,9 @@ class KeyframesStep(Step):
                     for key, p in distinct.items()
                 }
                 group.theta = _Table([tables[id(p)][0] for p in parts], merged)
+                group.small_angles = all(
+                    float(tb[0].max()) <= SMALL_ANGLE for tb in tables.values()
+                )
                 group.ends = _Table([tables[id(p)][1] for p in parts], merged)
             else:
                 coeffs = {

@@ -243,24 +243,32 @@ class LoopTimeStep(Step):
 class AddStep(Step):
     """``c₁ + c₂ + …`` (``ops.add`` folded left)."""
 
-    __slots__ = ("flags", "srcs")
+    __slots__ = ("flags", "rows", "srcs")
 
     def __init__(self, srcs: Sequence[int], channels: Sequence[Channels], out: int) -> None:
         super().__init__(out)
         self.srcs = list(srcs)
         flags = []
+        rows: list[IndexArray | None] = []
         aj, am = channels[0].any_joint, channels[0].any_morph
         for ch in channels[1:]:
             flags.append((aj, ch.any_joint, am, ch.any_morph))
+            # a layer on a few joints: multiply those rows only (q · 1 = q elsewhere)
+            defined = np.flatnonzero(ch.joints)
+            rows.append(defined if 2 * defined.size < ch.joints.size else None)
             aj, am = aj or ch.any_joint, am or ch.any_morph
         self.flags = flags
+        self.rows = rows
 
     def run(self, regs: list[Any]) -> None:
         """Fold the operands."""
         p: PoseBatch = regs[self.srcs[0]]
-        for src, (aj, bj, am, bm) in zip(self.srcs[1:], self.flags, strict=True):
+        for src, (aj, bj, am, bm), rows in zip(self.srcs[1:], self.flags, self.rows, strict=True):
             q: PoseBatch = regs[src]
-            if aj and bj:
+            if aj and bj and rows is not None:
+                rot = p.rotations.copy()
+                rot[:, rows] = _rows(quat.mul, p.rotations[:, rows], q.rotations[:, rows])
+            elif aj and bj:
                 rot = _rows(quat.mul, p.rotations, q.rotations)
             else:
                 rot = p.rotations if aj or not bj else q.rotations
