@@ -167,6 +167,7 @@ KINDS: dict[str, Callable[[], Motion]] = {
     "loop smooth wrap": lambda: Loop(clip(53, root=True), smooth=0.3),
     "loop counted": lambda: Loop(clip(54, grid=1), count=2, smooth=0.2),
     "loop of zero length": lambda: Loop(clip(55, grid=3)),
+    "loop of an unbounded child": lambda: Loop(Loop(clip(57), smooth=0.2), count=3),
     "nested loops and offsets": lambda: Loop(TimeOffset(Loop(clip(56), count=2), 0.2), smooth=0.1),
 }
 

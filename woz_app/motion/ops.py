@@ -95,6 +95,8 @@ def subtract(a: Pose, b: Pose) -> Pose:
         _or(a.morph_mask, b.morph_mask),
         _root_pos(a.defined_root_position, b.defined_root_position, -1.0),
         rr,
+        any_joint=a.any_joint or b.any_joint,
+        any_morph=a.any_morph or b.any_morph,
     )
 
 
@@ -124,6 +126,8 @@ def override(a: Pose, b: Pose) -> Pose:
         mm,
         b.defined_root_position if rp is None else rp,
         b.defined_root_rotation if rr is None else rr,
+        any_joint=a.any_joint or b.any_joint,
+        any_morph=a.any_morph or b.any_morph,
     )
 
 
@@ -172,7 +176,16 @@ def blend(a: Pose, b: Pose, w: float) -> Pose:
         wt, mm = b.weights, bmm
     else:
         wt, mm = _mix_w(a.weights, amm, b.weights, bmm, w), _or(amm, bmm)
-    return Pose(a.layout, rot, jm, wt, mm, *_mix_root(a, b, w))
+    return Pose(
+        a.layout,
+        rot,
+        jm,
+        wt,
+        mm,
+        *_mix_root(a, b, w),
+        any_joint=a.any_joint or b.any_joint,
+        any_morph=a.any_morph or b.any_morph,
+    )
 
 
 def _mix_root(a: Pose, b: Pose, w: float) -> tuple[FloatArray | None, FloatArray | None]:
@@ -204,6 +217,8 @@ def crossfade(a: Pose, b: Pose, w: float) -> Pose:
         wt,
         _or(a.morph_mask, b.morph_mask),
         *_mix_root(a, b, w),
+        any_joint=a.any_joint or b.any_joint,
+        any_morph=a.any_morph or b.any_morph,
     )
 
 

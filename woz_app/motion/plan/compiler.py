@@ -462,15 +462,17 @@ class _Compiler:
         shapes = [lp._shape() for lp in loops]
         durations = np.array([d for d, _ in shapes])
         periods = np.array([p for _, p in shapes])
-        smooth = durations - periods
         finite = {math.isfinite(d) for d in durations.tolist()}
         counts = {lp.count for lp in loops}
-        faded = {bool(s > 0.0) for s in smooth.tolist()}
-        if len(finite) != 1 or len(counts) != 1 or len(faded) != 1:
+        if len(finite) != 1 or len(counts) != 1:
             raise NotCompilable("loops of different shape")
         children = [lp.child for lp in loops]
-        if not finite.pop():
+        if not finite.pop():  # an unbounded child plays once
             return self.pose(children, time)
+        smooth = durations - periods
+        faded = {bool(s > 0.0) for s in smooth.tolist()}
+        if len(faded) != 1:
+            raise NotCompilable("loops of different shape")
         count = counts.pop()
         fade = faded.pop()
         self.signature.append((count, fade))
