@@ -165,7 +165,7 @@ class _Group:
         idx, s = regs[self.lookup]
         r, width = self.rows, self.width
         if isinstance(s, float):
-            return self._merged(idx, s).T.reshape(r, -1, width)
+            return np.ascontiguousarray(self._merged(idx, s).T).reshape(r, -1, width)
         if self.slerp:
             assert self.theta is not None and self.ends is not None
             th = self.theta.rows(idx)  # (R, C)
