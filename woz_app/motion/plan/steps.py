@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -497,6 +497,7 @@ class MultiBlendStep(Step):
     """
 
     __slots__ = (
+        "column",
         "heavy",
         "jm",
         "k",
@@ -539,11 +540,13 @@ class MultiBlendStep(Step):
         self.rr_def = [k for k, c in enumerate(channels) if c.root_rotation]
         self.weights: FloatArray | None = None
         self.morph_weights: FloatArray | None = None
+        self.column: FloatArray | None = None
         self.heavy: int | None = None
         if weights is not None:
             wts = self._normalised(weights)
             self.weights = wts
             self.morph_weights = wts / wts.sum(axis=1)[:, None]  # (B, k), each row sums to 1
+            self.column = np.ascontiguousarray(self.morph_weights.T[:, :, None])  # (k, B, 1)
             heavy = np.argmax(wts, axis=1)
             if np.all(heavy == heavy[0]):
                 self.heavy = int(heavy[0])
@@ -556,35 +559,44 @@ class MultiBlendStep(Step):
         wts[dead] = 1.0
         return wts
 
-    def _operands(self, regs: list[Any]) -> tuple[FloatArray, FloatArray, list[PoseBatch]]:
-        """Rotations ``(k, B, J, 4)``, weights ``(k, B, M)`` and the operands one by one."""
+    def _operands(
+        self, regs: list[Any]
+    ) -> tuple[FloatArray, FloatArray, Callable[[], list[PoseBatch]]]:
+        """Return rotations ``(k, B, J, 4)``, weights ``(k, B, M)`` and the operands.
+
+        The operands one by one are made only when asked for (the roots need them).
+        """
         if self.stacked:
             p: PoseBatch = regs[self.srcs[0]]
             k = self.k
             rots = p.rotations.reshape(k, -1, *p.rotations.shape[1:])
             weights = p.weights.reshape(k, -1, p.weights.shape[1])
-            rp = None if p.root_position is None else p.root_position.reshape(k, -1, 3)
-            rr = None if p.root_rotation is None else p.root_rotation.reshape(k, -1, 4)
-            poses = [
-                PoseBatch(
-                    rots[i],
-                    weights[i],
-                    None if rp is None else rp[i],
-                    None if rr is None else rr[i],
-                )
-                for i in range(k)
-            ]
-            return rots, weights, poses
+
+            def split() -> list[PoseBatch]:
+                rp = None if p.root_position is None else p.root_position.reshape(k, -1, 3)
+                rr = None if p.root_rotation is None else p.root_rotation.reshape(k, -1, 4)
+                return [
+                    PoseBatch(
+                        rots[i],
+                        weights[i],
+                        None if rp is None else rp[i],
+                        None if rr is None else rr[i],
+                    )
+                    for i in range(k)
+                ]
+
+            return rots, weights, split
         poses = [regs[s] for s in self.srcs]
         return (
             np.stack([q.rotations for q in poses]),
             np.stack([q.weights for q in poses]),
-            poses,
+            lambda: poses,
         )
 
     def run(self, regs: list[Any]) -> None:
         """Blend the operands with their weights, per character."""
         rots, morphs, poses = self._operands(regs)
+        mw: FloatArray | None = self.morph_weights  # (B, k), rows summing to 1
         if self.weights is not None:
             wts = self.weights
         else:
@@ -594,16 +606,19 @@ class MultiBlendStep(Step):
             wts = self._normalised(
                 np.array([values]) if isinstance(t, float) else np.stack(values, axis=1)
             )
-        batch = len(wts)
-        rows = np.arange(batch)
-        wsum = wts.sum(axis=1)
+            mw = wts / wts.sum(axis=1)[:, None]
+        rows = np.arange(len(wts))
+        if self.column is not None:
+            column = self.column
+        else:
+            assert mw is not None
+            column = mw.T[:, :, None]  # (k, B, 1)
         if self.same_j:
             if self.heavy is not None:
                 heavy = rots[self.heavy]
             else:
                 heavy = rots[np.argmax(wts, axis=1), rows]
-            mw = self.morph_weights if self.morph_weights is not None else wts / wsum[:, None]
-            signed = np.copysign(mw.T[:, :, None], np.vecdot(rots, heavy))
+            signed = np.copysign(column, np.vecdot(rots, heavy))
             acc = (signed[..., None] * rots).sum(axis=0)
             # aligned unit quaternions with positive weights never sum to zero
             rot = acc / np.sqrt(np.vecdot(acc, acc))[..., None]
@@ -619,14 +634,16 @@ class MultiBlendStep(Step):
             if undefined.any():
                 rot[undefined] = quat.IDENTITY
         if self.same_m:
-            mw = self.morph_weights if self.morph_weights is not None else wts / wsum[:, None]
-            wt = (mw.T[:, :, None] * morphs).sum(axis=0)
+            wt = (column * morphs).sum(axis=0)
         else:
             wm = wts[:, :, None] * self.mm[None]
             sm = wm.sum(axis=1)
             wm = wm / np.where(sm > 0.0, sm, 1.0)[:, None]
             wt = np.einsum("bkm,kbm->bm", wm, morphs)
-        regs[self.out] = PoseBatch(rot, wt, *self._roots(poses, wts, rows))
+        if self.rp_def or self.rr_def:
+            regs[self.out] = PoseBatch(rot, wt, *self._roots(poses(), wts, rows))
+        else:
+            regs[self.out] = PoseBatch(rot, wt, None, None)
 
     def _roots(
         self, poses: list[PoseBatch], wts: FloatArray, rows: IndexArray
