@@ -253,7 +253,8 @@ class AddStep(Step):
         aj, am = channels[0].any_joint, channels[0].any_morph
         for ch in channels[1:]:
             flags.append((aj, ch.any_joint, am, ch.any_morph))
-            # a layer on a few joints: multiply those rows only (q · 1 = q elsewhere)
+            # a layer on a few joints: in a batch, multiply those rows only (q · 1 = q
+            # elsewhere); for one character the gather costs more than it saves
             defined = np.flatnonzero(ch.joints)
             rows.append(defined if 2 * defined.size < ch.joints.size else None)
             aj, am = aj or ch.any_joint, am or ch.any_morph
@@ -265,7 +266,7 @@ class AddStep(Step):
         p: PoseBatch = regs[self.srcs[0]]
         for src, (aj, bj, am, bm), rows in zip(self.srcs[1:], self.flags, self.rows, strict=True):
             q: PoseBatch = regs[src]
-            if aj and bj and rows is not None:
+            if aj and bj and rows is not None and len(p.rotations) > 1:  # a batch
                 rot = p.rotations.copy()
                 rot[:, rows] = _rows(quat.mul, p.rotations[:, rows], q.rotations[:, rows])
             elif aj and bj:
