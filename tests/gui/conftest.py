@@ -32,6 +32,27 @@ def qimage_array(image) -> np.ndarray:
     return data.reshape(height, stride)[:, : width * 3].reshape(height, width, 3).copy()
 
 
+def close_desks(desks: list) -> None:
+    """Close ``desks`` and free them now: their windows, GL views, meshes and textures.
+
+    ``Desk.close`` only closes (hides) the window; the window and its GL views would live on
+    until Python's cycle collector and Qt's deferred deletion got round to them, and a GUI
+    run of some hundred desks grew by gigabytes.  Deleting the windows (and the widgets in
+    them) and collecting the cycles after each test keeps the memory of a run flat.
+    """
+    import gc
+
+    from PySide6.QtCore import QCoreApplication, QEvent
+
+    for desk in desks:
+        desk.close()
+    for desk in desks:
+        desk.window.deleteLater()
+    desks.clear()
+    QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)
+    gc.collect()
+
+
 @pytest.fixture
 def make_desk(qtbot, tmp_path):
     """Build desks (window shown, loop running) and close them after the test."""
@@ -50,5 +71,35 @@ def make_desk(qtbot, tmp_path):
         return desk
 
     yield make
-    for desk in desks:
-        desk.close()
+    close_desks(desks)
+
+
+@pytest.fixture
+def manual_desk(qtbot, tmp_path, request):
+    """Build desks whose animation clock only moves when the test says so; close them after.
+
+    ``make(**options)`` returns ``(desk, clock)``: the window shown at the test module's
+    ``DESK_WINDOW_SIZE`` (default 1000 × 700) and the loop started, with the module's
+    ``DESK_OPTIONS`` as defaults under ``options`` (sessions go to ``tmp_path / "sessions"``).
+    """
+    from woz_app.app import DeskOptions, build_desk
+    from woz_app.session import ManualClock
+
+    width, height = getattr(request.module, "DESK_WINDOW_SIZE", (1000, 700))
+    defaults = getattr(request.module, "DESK_OPTIONS", {})
+    desks = []
+
+    def make(**options):
+        options = {"sessions_dir": tmp_path / "sessions", **defaults, **options}
+        clock = ManualClock()
+        clock.start()
+        desk = build_desk(DeskOptions(**options), wall_clock=lambda: WHEN, animation_clock=clock)
+        desks.append(desk)
+        desk.window.resize(width, height)
+        desk.window.show()
+        qtbot.waitExposed(desk.window)
+        desk.loop.start()
+        return desk, clock
+
+    yield make
+    close_desks(desks)

@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 
-from tests.gui.conftest import WHEN
 from woz_app.character.pose_stages import StagedMotion
 from woz_app.control import DeskState
 from woz_app.render.framing import Framing
-from woz_app.session import ManualClock, load_session
+from woz_app.session import load_session
 
 pytestmark = [pytest.mark.gui, pytest.mark.gl]
 
@@ -20,28 +19,8 @@ WAVE_PEAK_S = 1.215
 """Half-way through Ada's wave (2.43 s): the right forearm is ~97° from idle."""
 
 
-@pytest.fixture
-def manual_desk(qtbot, tmp_path):
-    """A desk whose animation clock only moves when the test says so."""
-    from woz_app.app import DeskOptions, build_desk
-
-    desks = []
-
-    def make(**options):
-        options.setdefault("sessions_dir", tmp_path / "sessions")
-        clock = ManualClock()
-        clock.start()
-        desk = build_desk(DeskOptions(**options), wall_clock=lambda: WHEN, animation_clock=clock)
-        desks.append(desk)
-        desk.window.resize(1000, 700)
-        desk.window.show()
-        qtbot.waitExposed(desk.window)
-        desk.loop.start()
-        return desk, clock
-
-    yield make
-    for desk in desks:
-        desk.close()
+DESK_WINDOW_SIZE = (1000, 700)
+"""The window size of the ``manual_desk`` fixture (tests/gui/conftest.py) here."""
 
 
 def _angle_deg(a, b) -> float:

@@ -20,11 +20,9 @@ from PySide6.QtGui import QMouseEvent
 from PySide6.QtWidgets import QApplication
 
 from tests.character.scaled_models import root_scaled_copy
-from tests.gui.conftest import WHEN
 from tests.render.quadruped import CLIP, write_quadruped_folder
 from woz_app.control import Level
 from woz_app.render.framing import FigureHeights, Framing
-from woz_app.session import ManualClock
 
 pytestmark = pytest.mark.gl
 
@@ -33,28 +31,8 @@ ADA = ROOT / "characters" / "ada"
 WALK = ROOT / "tests" / "data" / "bvh" / "cmu_12_01_walk.bvh"
 
 
-@pytest.fixture
-def manual_desk(qtbot, tmp_path):
-    """A desk whose animation clock only moves when the test says so."""
-    from woz_app.app import DeskOptions, build_desk
-
-    desks = []
-
-    def make(**options):
-        options.setdefault("sessions_dir", tmp_path / "sessions")
-        clock = ManualClock()
-        clock.start()
-        desk = build_desk(DeskOptions(**options), wall_clock=lambda: WHEN, animation_clock=clock)
-        desks.append(desk)
-        desk.window.resize(800, 600)
-        desk.window.show()
-        qtbot.waitExposed(desk.window)
-        desk.loop.start()
-        return desk, clock
-
-    yield make
-    for desk in desks:
-        desk.close()
+DESK_WINDOW_SIZE = (800, 600)
+"""The window size of the ``manual_desk`` fixture (tests/gui/conftest.py) here."""
 
 
 def _advance(qtbot, desk, clock, seconds: float, step: float = 0.05) -> None:

@@ -5,36 +5,23 @@ from __future__ import annotations
 
 import pytest
 
-from tests.gui.conftest import WHEN
 from woz_app.control import SessionForm
-from woz_app.session import ManualClock, read_events
+from woz_app.session import read_events
 
 pytestmark = [pytest.mark.gui, pytest.mark.gl]
 
 
+DESK_WINDOW_SIZE = (1200, 800)
+"""The window size of the ``manual_desk`` fixture (tests/gui/conftest.py) here."""
+
+DESK_OPTIONS = {"microphone": "off"}
+"""The simulated tracker and no microphone."""
+
+
 @pytest.fixture
-def living_desk(qtbot, tmp_path):
-    """A desk on a hand-moved clock, with the simulated tracker and no microphone."""
-    from woz_app.app import DeskOptions, build_desk
-
-    desks = []
-
-    def make(**options):
-        options.setdefault("sessions_dir", tmp_path / "sessions")
-        options.setdefault("microphone", "off")
-        clock = ManualClock()
-        clock.start()
-        desk = build_desk(DeskOptions(**options), wall_clock=lambda: WHEN, animation_clock=clock)
-        desks.append(desk)
-        desk.window.resize(1200, 800)
-        desk.window.show()
-        qtbot.waitExposed(desk.window)
-        desk.loop.start()
-        return desk, clock
-
-    yield make
-    for desk in desks:
-        desk.close()
+def living_desk(manual_desk):
+    """A desk on a hand-moved clock (tests/gui/conftest.py's ``manual_desk``)."""
+    return manual_desk
 
 
 def _advance(qtbot, desk, clock, seconds: float, step: float = 0.05) -> None:

@@ -15,7 +15,7 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QApplication
 
 from tests.behaviour.library_files import write_library, write_track, write_wav
-from tests.gui.conftest import WHEN
+from tests.gui.conftest import WHEN, close_desks
 from woz_app.audio import AudioEngine, NullBackend
 from woz_app.control import DeskState
 from woz_app.lipsync import TrackPhone, TrackWord
@@ -144,8 +144,7 @@ def rig_desk(qtbot, tmp_path):
         return rig
 
     yield make
-    for rig in rigs:
-        rig.desk.close()
+    close_desks([rig.desk for rig in rigs])
 
 
 def _small_library(folder, *, broken: bool = False):

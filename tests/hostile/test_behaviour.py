@@ -1,13 +1,17 @@
 """Hostile behaviour XML files: ``woz-app check`` refuses each with one line naming the file,
 the place and the limit, in bounded memory and time (each case runs in a child process under
-RLIMIT_AS and a timeout, see :mod:`tests.hostile.bounded`)."""
+RLIMIT_AS and a timeout, see :mod:`tests.hostile.bounded`).  The runs under the default cap
+share one child (:func:`tests.hostile.bounded.run_batch`, built by the ``checks`` fixture);
+the use bomb (1 GiB cap) and the run with a FIFO run alone."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
-from tests.hostile.bounded import Outcome, assert_clean_error, woz_app
+import pytest
+
+from tests.hostile.bounded import Outcome, assert_clean_error, run_batch, woz_app, woz_app_case
 
 _NO_LIMITS = {"WOZ_APP_LIMITS": ""}
 
@@ -63,34 +67,51 @@ def test_a_2kb_use_bomb_is_refused_before_building(tmp_path: Path) -> None:
     assert line.startswith(f"{path}:")
 
 
-def test_5000_chained_uses_are_refused_by_their_expanded_depth(tmp_path: Path) -> None:
-    path = _write(tmp_path / "chain.xml", use_chain(5000))
+@pytest.fixture(scope="module")
+def checks(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Outcome, list[Path]]]:
+    """``woz-app check`` of each case's files, in one child: case → (outcome, the files)."""
+    folder = tmp_path_factory.mktemp("checks")
+    files = {
+        "chain": [_write(folder / "chain.xml", use_chain(5000))],
+        "cycle": [_write(folder / "cycle.xml", use_chain(5000, cycle=True))],
+        "raised": [_write(folder / "deep.xml", nested(2000))],
+        "numbers": _bad_numbers(tmp_path_factory.mktemp("numbers")),
+        "outside": _outside_clips(tmp_path_factory.mktemp("outside")),
+    }
+    raised = {"WOZ_APP_LIMITS": "max_xml_depth=5000,max_motion_nodes=10000000"}
+    cases = {
+        name: woz_app_case(
+            "check", *map(str, paths), env=raised if name == "raised" else _NO_LIMITS
+        )
+        for name, paths in files.items()
+    }
+    outcomes = run_batch(cases, timeout_s=300.0)
+    return {name: (outcomes[name], files[name]) for name in cases}
+
+
+def test_5000_chained_uses_are_refused_by_their_expanded_depth(checks) -> None:
+    outcome, (path,) = checks["chain"]
     assert_clean_error(
-        woz_app("check", str(path), timeout_s=60, env=_NO_LIMITS),
+        outcome,
         f"{path}:65 <Loop>: 'c63' nests 65 levels deep once every <Use> is expanded",
         "max_xml_depth=64",
     )
 
 
-def test_a_5000_long_use_cycle_is_found_without_recursion(tmp_path: Path) -> None:
-    path = _write(tmp_path / "cycle.xml", use_chain(5000, cycle=True))
+def test_a_5000_long_use_cycle_is_found_without_recursion(checks) -> None:
+    outcome, (path,) = checks["cycle"]
     line = assert_clean_error(
-        woz_app("check", str(path), timeout_s=60, env=_NO_LIMITS),
+        outcome,
         str(path),
         "form a cycle: c0 → c5000 → c4999",
     )
     assert len(line) < 400
 
 
-def test_raised_limits_past_python_s_stack_give_a_clean_error(tmp_path: Path) -> None:
-    path = _write(tmp_path / "deep.xml", nested(2000))
+def test_raised_limits_past_python_s_stack_give_a_clean_error(checks) -> None:
+    outcome, (path,) = checks["raised"]
     assert_clean_error(
-        woz_app(
-            "check",
-            str(path),
-            timeout_s=60,
-            env={"WOZ_APP_LIMITS": "max_xml_depth=5000,max_motion_nodes=10000000"},
-        ),
+        outcome,
         str(path),
         "too deeply",
         "max_xml_depth",
@@ -190,14 +211,16 @@ BAD_NUMBERS = [
 ]
 
 
-def test_non_finite_and_absurd_numbers_name_line_element_and_attribute(tmp_path: Path) -> None:
-    paths = [
-        _write(tmp_path / f"{name}.xml", f'<Behaviour version="1">\n{body}\n</Behaviour>\n')
+def _bad_numbers(folder: Path) -> list[Path]:
+    return [
+        _write(folder / f"{name}.xml", f'<Behaviour version="1">\n{body}\n</Behaviour>\n')
         for name, body, _ in BAD_NUMBERS
     ]
-    by_file = _lines_by_file(
-        woz_app("check", *map(str, paths), timeout_s=60, env=_NO_LIMITS), paths
-    )
+
+
+def test_non_finite_and_absurd_numbers_name_line_element_and_attribute(checks) -> None:
+    outcome, paths = checks["numbers"]
+    by_file = _lines_by_file(outcome, paths)
     for path, (_, _, needles) in zip(paths, BAD_NUMBERS, strict=True):
         line = by_file[path]
         assert line.startswith(f"{path}:2 <"), line
@@ -205,7 +228,7 @@ def test_non_finite_and_absurd_numbers_name_line_element_and_attribute(tmp_path:
             assert needle in line, (needle, line)
 
 
-def test_clip_files_outside_the_behaviour_folder_are_refused(tmp_path: Path) -> None:
+def _outside_clips(tmp_path: Path) -> list[Path]:
     folder = tmp_path / "char"
     (folder / "clips").mkdir(parents=True)
     outside = tmp_path / "secret.clip.json"
@@ -225,9 +248,12 @@ def test_clip_files_outside_the_behaviour_folder_are_refused(tmp_path: Path) -> 
         )
         for name, src in sources.items()
     ]
-    by_file = _lines_by_file(
-        woz_app("check", *map(str, paths), timeout_s=60, env=_NO_LIMITS), paths
-    )
+    return paths
+
+
+def test_clip_files_outside_the_behaviour_folder_are_refused(checks) -> None:
+    outcome, paths = checks["outside"]
+    by_file = _lines_by_file(outcome, paths)
     for path in paths:
         line = by_file[path]
         assert line.startswith(f"{path}:2 <Keyframes> attribute 'src': "), line

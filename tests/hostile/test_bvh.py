@@ -1,15 +1,27 @@
 """Hostile BVH files: ``woz-app check`` (and the desk's clip loading) refuse each with one line
 naming the file, the line and the limit, in bounded memory and time (child processes under
-RLIMIT_AS and a timeout, see :mod:`tests.hostile.bounded`), never quoting the file."""
+RLIMIT_AS and a timeout, see :mod:`tests.hostile.bounded`), never quoting the file.
+
+The bombs share one child capped at 1 GiB and the two cases of a character listing a bomb one
+capped at 2 GiB (:func:`tests.hostile.bounded.run_batch`); the run with a FIFO and the one
+reading ``/proc/self/environ`` (the environment the child started with) run alone."""
 
 from __future__ import annotations
 
 import os
 import shutil
-import textwrap
 from pathlib import Path
 
-from tests.hostile.bounded import Outcome, assert_clean_error, run_python, woz_app
+import pytest
+
+from tests.hostile.bounded import (
+    Outcome,
+    assert_clean_error,
+    python_case,
+    run_batch,
+    woz_app,
+    woz_app_case,
+)
 
 REPO = Path(__file__).resolve().parents[2]
 _NO_LIMITS = {"WOZ_APP_LIMITS": ""}
@@ -39,27 +51,42 @@ def _lines_by_file(outcome: Outcome, paths: list[Path]) -> dict[Path, str]:
     return by_file
 
 
-def test_a_94_byte_file_declaring_300_million_frames(tmp_path: Path) -> None:
-    path = _write(tmp_path / "bomb.bvh", HEADER.replace("{n}", "300000000"))
+@pytest.fixture(scope="module")
+def bombs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Outcome, Path]]:
+    """The bomb cases in one child capped at 1 GiB: case → (outcome, the file checked)."""
+    folder = tmp_path_factory.mktemp("bombs")
+    bomb = _write(folder / "bomb.bvh", HEADER.replace("{n}", "300000000"))
+    behaviour = _write(
+        folder / "b.xml",
+        '<Behaviour version="1">\n<Loop name="main"><Keyframes src="bomb.bvh"/></Loop>\n'
+        "</Behaviour>\n",
+    )
+    raised = {"WOZ_APP_LIMITS": "bvh_max_frames=400000000,max_duration_s=1e9,max_array_mb=1e6"}
+    cases = {
+        "bomb": woz_app_case("check", str(bomb), env=_NO_LIMITS),
+        "raised": woz_app_case("check", str(bomb), env=raised),
+        "behaviour": woz_app_case("check", str(behaviour), env=_NO_LIMITS),
+    }
+    outcomes = run_batch(cases, memory_mb=1024, timeout_s=180)
+    files = {"bomb": bomb, "raised": bomb, "behaviour": behaviour}
+    return {name: (outcomes[name], files[name]) for name in cases}
+
+
+def test_a_94_byte_file_declaring_300_million_frames(bombs) -> None:
+    outcome, path = bombs["bomb"]
     assert path.stat().st_size < 100
     assert_clean_error(
-        woz_app("check", str(path), memory_mb=1024, timeout_s=60, env=_NO_LIMITS),
+        outcome,
         f"{path}:8: 'Frames: 300000000'",
         "bvh_max_frames=1000000",
         "WOZ_APP_LIMITS=bvh_max_frames",
     )
 
 
-def test_raised_limits_still_count_the_data_before_allocating(tmp_path: Path) -> None:
-    path = _write(tmp_path / "bomb.bvh", HEADER.replace("{n}", "300000000"))
+def test_raised_limits_still_count_the_data_before_allocating(bombs) -> None:
+    outcome, path = bombs["raised"]
     assert_clean_error(
-        woz_app(
-            "check",
-            str(path),
-            memory_mb=1024,
-            timeout_s=60,
-            env={"WOZ_APP_LIMITS": "bvh_max_frames=400000000,max_duration_s=1e9,max_array_mb=1e6"},
-        ),
+        outcome,
         f"{path}:",
         "truncated",
         "'Frames: 300000000' but data for only 0 frames",
@@ -133,29 +160,40 @@ def _character_with_bomb(tmp_path: Path) -> Path:
     return folder
 
 
-def test_a_character_listing_the_bvh_in_its_clips_fails_its_check(tmp_path: Path) -> None:
-    folder = _character_with_bomb(tmp_path)
+DESK_CLIPS = """
+from woz_app.character.character_file import load_character
+from woz_app.character.clip_files import character_clips_all
+clips, problems = character_clips_all(load_character({folder!r}))
+print(len(clips), "clips")
+for p in problems:
+    print(p)
+"""
+
+
+@pytest.fixture(scope="module")
+def character(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Outcome, Outcome]:
+    """Ada listing the bomb in her clips, checked and loaded in one child capped at 2 GiB."""
+    folder = _character_with_bomb(tmp_path_factory.mktemp("character"))
+    cases = {
+        "check": woz_app_case("check", str(folder), env=_NO_LIMITS),
+        "desk": python_case(DESK_CLIPS.format(folder=str(folder)), env=_NO_LIMITS),
+    }
+    outcomes = run_batch(cases, memory_mb=2048, timeout_s=180)
+    return folder, outcomes["check"], outcomes["desk"]
+
+
+def test_a_character_listing_the_bvh_in_its_clips_fails_its_check(character) -> None:
+    folder, outcome, _ = character
     assert_clean_error(
-        woz_app("check", str(folder), memory_mb=2048, timeout_s=90, env=_NO_LIMITS),
+        outcome,
         f"{folder / 'character.toml'}: [clips] clip 'bomb': ",
         "bomb.bvh:8: 'Frames: 300000000'",
         "bvh_max_frames",
     )
 
 
-def test_the_desk_s_clip_list_reports_the_bvh_instead_of_crashing(tmp_path: Path) -> None:
-    folder = _character_with_bomb(tmp_path)
-    code = textwrap.dedent(
-        f"""
-        from woz_app.character.character_file import load_character
-        from woz_app.character.clip_files import character_clips_all
-        clips, problems = character_clips_all(load_character({str(folder)!r}))
-        print(len(clips), "clips")
-        for p in problems:
-            print(p)
-        """
-    )
-    outcome = run_python(code, memory_mb=2048, timeout_s=90, env=_NO_LIMITS)
+def test_the_desk_s_clip_list_reports_the_bvh_instead_of_crashing(character) -> None:
+    _, _, outcome = character
     assert outcome.returncode == 0, outcome.stderr[-3000:]
     lines = outcome.stdout.strip().splitlines()
     assert lines[0] == "21 clips"
@@ -163,15 +201,10 @@ def test_the_desk_s_clip_list_reports_the_bvh_instead_of_crashing(tmp_path: Path
     assert "bvh_max_frames" in lines[1]
 
 
-def test_a_behaviour_playing_the_bvh_fails_with_the_clip_s_line(tmp_path: Path) -> None:
-    _write(tmp_path / "bomb.bvh", HEADER.replace("{n}", "300000000"))
-    path = _write(
-        tmp_path / "b.xml",
-        '<Behaviour version="1">\n<Loop name="main"><Keyframes src="bomb.bvh"/></Loop>\n'
-        "</Behaviour>\n",
-    )
+def test_a_behaviour_playing_the_bvh_fails_with_the_clip_s_line(bombs) -> None:
+    outcome, path = bombs["behaviour"]
     assert_clean_error(
-        woz_app("check", str(path), memory_mb=1024, timeout_s=60, env=_NO_LIMITS),
+        outcome,
         f"{path}:2 <Keyframes> attribute 'src': cannot load the clip: ",
         "bomb.bvh:8:",
         "bvh_max_frames",

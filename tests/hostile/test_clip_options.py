@@ -3,7 +3,8 @@
 Each case is Ada's folder (copied) whose ``character.toml`` lists a clip with a bad option or a
 clip that cannot play on her: a misspelt option, values TOML allows but a clip cannot use
 (``nan``, ``inf``, a huge factor), a ``trim`` outside the clip, and a BVH whose skeleton has
-no humanoid bones to match.
+no humanoid bones to match.  All cases run in one bounded child
+(:func:`tests.hostile.bounded.run_batch`).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.hostile.bounded import assert_clean_error, woz_app
+from tests.hostile.bounded import Outcome, assert_clean_error, run_batch, woz_app_case
 
 REPO = Path(__file__).resolve().parents[2]
 WALK = REPO / "tests" / "data" / "bvh" / "cmu_12_01_walk.bvh"
@@ -36,23 +37,32 @@ def _ada_with(tmp_path: Path, entry: str) -> Path:
     return folder
 
 
-@pytest.mark.parametrize(
-    ("entry", "needles"),
-    [
-        ('{ file = "clips/walk.bvh", heding = 90 }',
-         ["clips.x.heding", "did you mean 'heading'?"]),
-        ('{ file = "clips/walk.bvh", scale = nan }', ["clips.x.scale", "positive finite"]),
-        ('{ file = "clips/walk.bvh", heading = -inf }', ["clips.x.heading", "finite"]),
-        ('{ file = "clips/walk.bvh", scale = 1e308 }', ["clips.x.scale", "at most 100"]),
-        ('{ file = "clips/walk.bvh", trim = [1e308, 2e308] }', ["clips.x.trim", "finite"]),
-        ('{ file = "clips/walk.bvh", trim = [100, 1e300] }',
-         ["[clips] clip 'x'", "walk.bvh", "lies outside the clip"]),
-        ('"clips/snake.bvh"',
-         ["[clips] clip 'x'", "snake.bvh", "matches only 1 of", "missing: spine, head"]),
-        ('{ file = "clips/walk.bvh", root = { deep = { deeper = 1 } } }',
-         ["clips.x.root", "must be one of keep, in_place, horizontal"]),
-    ],
-)  # fmt: skip
-def test_bad_clip_options_give_one_line(tmp_path: Path, entry: str, needles: list[str]) -> None:
-    folder = _ada_with(tmp_path, entry)
-    assert_clean_error(woz_app("check", str(folder), timeout_s=90), *needles)
+CASES = [
+    ('{ file = "clips/walk.bvh", heding = 90 }',
+     ["clips.x.heding", "did you mean 'heading'?"]),
+    ('{ file = "clips/walk.bvh", scale = nan }', ["clips.x.scale", "positive finite"]),
+    ('{ file = "clips/walk.bvh", heading = -inf }', ["clips.x.heading", "finite"]),
+    ('{ file = "clips/walk.bvh", scale = 1e308 }', ["clips.x.scale", "at most 100"]),
+    ('{ file = "clips/walk.bvh", trim = [1e308, 2e308] }', ["clips.x.trim", "finite"]),
+    ('{ file = "clips/walk.bvh", trim = [100, 1e300] }',
+     ["[clips] clip 'x'", "walk.bvh", "lies outside the clip"]),
+    ('"clips/snake.bvh"',
+     ["[clips] clip 'x'", "snake.bvh", "matches only 1 of", "missing: spine, head"]),
+    ('{ file = "clips/walk.bvh", root = { deep = { deeper = 1 } } }',
+     ["clips.x.root", "must be one of keep, in_place, horizontal"]),
+]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Outcome]:
+    """``woz-app check`` of each case's folder, all in one bounded child: entry → outcome."""
+    cases = {
+        entry: woz_app_case("check", str(_ada_with(tmp_path_factory.mktemp("case"), entry)))
+        for entry, _ in CASES
+    }
+    return run_batch(cases, timeout_s=90.0 * len(cases))
+
+
+@pytest.mark.parametrize(("entry", "needles"), CASES)
+def test_bad_clip_options_give_one_line(batch, entry: str, needles: list[str]) -> None:
+    assert_clean_error(batch[entry], *needles)

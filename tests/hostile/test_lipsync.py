@@ -1,7 +1,9 @@
 """Hostile inputs to ``woz-app lipsync``: audio, transcripts and Rhubarb tracks built to hurt.
 
 Each case runs the real command in a child process under a memory cap and a timeout and must
-end with exit status 1 and one line naming the file and the problem (no traceback).
+end with exit status 1 and one line naming the file and the problem (no traceback).  The cases
+share one bounded child (:func:`tests.hostile.bounded.run_batch`, built by the ``batch``
+fixture), except ``/dev/zero``, which runs alone.
 """
 
 from __future__ import annotations
@@ -13,7 +15,14 @@ import numpy as np
 import pytest
 import soundfile
 
-from tests.hostile.bounded import assert_clean_error, run_python, woz_app
+from tests.hostile.bounded import (
+    Outcome,
+    assert_clean_error,
+    python_case,
+    run_batch,
+    woz_app,
+    woz_app_case,
+)
 
 
 @pytest.fixture(scope="module")
@@ -38,105 +47,34 @@ def fake_wav(frames_claimed: int, data: bytes, rate: int = 16000) -> bytes:
     )
 
 
-@pytest.mark.parametrize(
-    ("name", "content", "needles"),
-    [
-        ("noise.wav", bytes(range(256)) * 64, ["noise.wav", "not an audio file"]),
-        ("truncated.wav", fake_wav(10**9, b"\0" * 100), ["truncated.wav"]),
-    ],
-)
-def test_bad_audio_files(tmp_path: Path, name: str, content: bytes, needles: list[str]) -> None:
-    audio = tmp_path / name
-    audio.write_bytes(content)
-    outcome = woz_app("lipsync", str(audio), "--text", "hello", "-o", str(tmp_path / "o.json"))
-    if outcome.returncode == 0:  # a header libsndfile repairs is fine, if the track is valid
-        assert (tmp_path / "o.json").exists()
-        return
-    assert_clean_error(outcome, *needles)
+BAD_AUDIO = [
+    ("noise.wav", bytes(range(256)) * 64, ["noise.wav", "not an audio file"]),
+    ("truncated.wav", fake_wav(10**9, b"\0" * 100), ["truncated.wav"]),
+]
+
+RHUBARB = [
+    ("nan.tsv", "0\tX\nnan\tA\n", {}, ["nan.tsv", "line 2", "finite"]),
+    ("many.tsv", "".join(f"{i / 100:.2f}\tA\n" for i in range(200)),
+     {"WOZ_APP_LIMITS": "max_track_cues=50"}, ["many.tsv", "max_track_cues"]),
+    ("deep.json", "{\"mouthCues\": " + "[" * 5000 + "]" * 5000 + "}", {},
+     ["deep.json", "max_json_depth"]),
+    ("laughs.xml", '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaaaaaaaa">'
+     '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]><rhubarbResult>&b;</rhubarbResult>',
+     {}, ["laughs.xml", "not valid XML"]),
+]  # fmt: skip
+
+VISEME_TRACKS = [
+    ('{"version": 1, "audio": "a", "duration": 1e400, "words": [], "phones": [], '
+     '"visemes": []}', "finite"),
+    ('{"version": 1, "audio": "a", "duration": 1, "words": [], "phones": [], "visemes": ['
+     + ", ".join('{"viseme": "sil", "start": 0, "end": 1}' for _ in range(100)) + "]}",
+     "max_track_cues"),
+    ("[" * 100_000, "max_json_depth"),
+]  # fmt: skip
 
 
-def test_a_device_is_not_read_as_audio(tmp_path: Path) -> None:
-    outcome = woz_app("lipsync", "/dev/zero", "-o", str(tmp_path / "o.json"))
-    assert_clean_error(outcome, "/dev/zero", "not a regular file")
-
-
-def test_audio_over_the_size_limit(tmp_path: Path, wav: Path) -> None:
-    outcome = woz_app(
-        "lipsync",
-        str(wav),
-        "-o",
-        str(tmp_path / "o.json"),
-        env={"WOZ_APP_LIMITS": "max_audio_mb=0.001"},
-    )
-    assert_clean_error(outcome, "max_audio_mb")
-
-
-def test_audio_over_the_duration_limit(tmp_path: Path, wav: Path) -> None:
-    outcome = woz_app(
-        "lipsync",
-        str(wav),
-        "-o",
-        str(tmp_path / "o.json"),
-        env={"WOZ_APP_LIMITS": "max_duration_s=0.1"},
-    )
-    assert_clean_error(outcome, "max_duration_s")
-
-
-def test_a_huge_transcript_is_refused(tmp_path: Path, wav: Path) -> None:
-    transcript = tmp_path / "long.txt"
-    transcript.write_text("word " * 30_000)
-    outcome = woz_app(
-        "lipsync", str(wav), "--text-file", str(transcript), "-o", str(tmp_path / "o.json")
-    )
-    assert_clean_error(outcome, "30000 words")
-
-
-@pytest.mark.parametrize(
-    ("name", "content", "env", "needles"),
-    [
-        ("nan.tsv", "0\tX\nnan\tA\n", {}, ["nan.tsv", "line 2", "finite"]),
-        ("many.tsv", "".join(f"{i / 100:.2f}\tA\n" for i in range(200)),
-         {"WOZ_APP_LIMITS": "max_track_cues=50"}, ["many.tsv", "max_track_cues"]),
-        ("deep.json", "{\"mouthCues\": " + "[" * 5000 + "]" * 5000 + "}", {},
-         ["deep.json", "max_json_depth"]),
-        ("laughs.xml", '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaaaaaaaa">'
-         '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]><rhubarbResult>&b;</rhubarbResult>',
-         {}, ["laughs.xml", "not valid XML"]),
-    ],
-)  # fmt: skip
-def test_hostile_rhubarb_tracks(
-    tmp_path: Path, wav: Path, name: str, content: str, env: dict[str, str], needles: list[str]
-) -> None:
-    track = tmp_path / name
-    track.write_text(content, encoding="utf-8")
-    outcome = woz_app(
-        "lipsync", str(wav), "--rhubarb", str(track), "-o", str(tmp_path / "o.json"), env=env
-    )
-    assert_clean_error(outcome, *needles)
-
-
-def test_a_rhubarb_track_that_is_not_utf8(tmp_path: Path, wav: Path) -> None:
-    track = tmp_path / "latin1.tsv"
-    track.write_bytes(b"0\tX\n0.5\t\xc4\n")
-    outcome = woz_app("lipsync", str(wav), "--rhubarb", str(track), "-o", str(tmp_path / "o.json"))
-    assert_clean_error(outcome, "latin1.tsv", "UTF-8")
-
-
-@pytest.mark.parametrize(
-    ("content", "needle"),
-    [
-        ('{"version": 1, "audio": "a", "duration": 1e400, "words": [], "phones": [], '
-         '"visemes": []}', "finite"),
-        ('{"version": 1, "audio": "a", "duration": 1, "words": [], "phones": [], "visemes": ['
-         + ", ".join('{"viseme": "sil", "start": 0, "end": 1}' for _ in range(100)) + "]}",
-         "max_track_cues"),
-        ("[" * 100_000, "max_json_depth"),
-    ],
-)  # fmt: skip
-def test_hostile_viseme_tracks(tmp_path: Path, content: str, needle: str) -> None:
-    track = tmp_path / "t.json"
-    track.write_text(content)
-    code = (
+def _load_track_code(track: Path) -> str:
+    return (
         "import sys\n"
         "from woz_app.errors import WozError\n"
         "from woz_app.limits import Limits, use_limits\n"
@@ -147,4 +85,82 @@ def test_hostile_viseme_tracks(tmp_path: Path, content: str, needle: str) -> Non
         "except WozError as exc:\n"
         "    print(exc, file=sys.stderr); sys.exit(1)\n"
     )
-    assert_clean_error(run_python(code), "t.json", needle)
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory: pytest.TempPathFactory, wav: Path) -> dict[str, tuple[Outcome, Path]]:
+    """Every case but ``/dev/zero`` in one bounded child: case → (outcome, its folder)."""
+    cases, folders = {}, {}
+
+    def add(case: str, *args: str, env: dict[str, str] | None = None) -> Path:
+        folder = folders[case] = tmp_path_factory.mktemp("case")
+        cases[case] = woz_app_case("lipsync", *args, "-o", str(folder / "o.json"), env=env)
+        return folder
+
+    for name, content, _ in BAD_AUDIO:
+        folder = tmp_path_factory.mktemp("audio")
+        (folder / name).write_bytes(content)
+        add(f"audio:{name}", str(folder / name), "--text", "hello")
+    add("size", str(wav), env={"WOZ_APP_LIMITS": "max_audio_mb=0.001"})
+    add("duration", str(wav), env={"WOZ_APP_LIMITS": "max_duration_s=0.1"})
+    transcript = tmp_path_factory.mktemp("text") / "long.txt"
+    transcript.write_text("word " * 30_000)
+    add("transcript", str(wav), "--text-file", str(transcript))
+    latin1 = tmp_path_factory.mktemp("latin1") / "latin1.tsv"
+    latin1.write_bytes(b"0\tX\n0.5\t\xc4\n")
+    add("latin1", str(wav), "--rhubarb", str(latin1))
+    for name, content, env, _ in RHUBARB:
+        track = tmp_path_factory.mktemp("track") / name
+        track.write_text(content, encoding="utf-8")
+        add(f"rhubarb:{name}", str(wav), "--rhubarb", str(track), env=env)
+    for k, (content, _) in enumerate(VISEME_TRACKS):
+        track = tmp_path_factory.mktemp("visemes") / "t.json"
+        track.write_text(content)
+        cases[f"visemes:{k}"] = python_case(_load_track_code(track))
+        folders[f"visemes:{k}"] = track.parent
+    outcomes = run_batch(cases, timeout_s=300.0)
+    return {case: (outcomes[case], folders[case]) for case in cases}
+
+
+@pytest.mark.parametrize(("name", "content", "needles"), BAD_AUDIO, ids=[n for n, *_ in BAD_AUDIO])
+def test_bad_audio_files(batch, name: str, content: bytes, needles: list[str]) -> None:
+    outcome, folder = batch[f"audio:{name}"]
+    if outcome.returncode == 0:  # a header libsndfile repairs is fine, if the track is valid
+        assert (folder / "o.json").exists()
+        return
+    assert_clean_error(outcome, *needles)
+
+
+def test_a_device_is_not_read_as_audio(tmp_path: Path) -> None:
+    outcome = woz_app("lipsync", "/dev/zero", "-o", str(tmp_path / "o.json"))
+    assert_clean_error(outcome, "/dev/zero", "not a regular file")
+
+
+def test_audio_over_the_size_limit(batch) -> None:
+    assert_clean_error(batch["size"][0], "max_audio_mb")
+
+
+def test_audio_over_the_duration_limit(batch) -> None:
+    assert_clean_error(batch["duration"][0], "max_duration_s")
+
+
+def test_a_huge_transcript_is_refused(batch) -> None:
+    assert_clean_error(batch["transcript"][0], "30000 words")
+
+
+@pytest.mark.parametrize(
+    ("name", "needles"),
+    [(n, needles) for n, _, _, needles in RHUBARB],
+    ids=[n for n, *_ in RHUBARB],
+)
+def test_hostile_rhubarb_tracks(batch, name: str, needles: list[str]) -> None:
+    assert_clean_error(batch[f"rhubarb:{name}"][0], *needles)
+
+
+def test_a_rhubarb_track_that_is_not_utf8(batch) -> None:
+    assert_clean_error(batch["latin1"][0], "latin1.tsv", "UTF-8")
+
+
+@pytest.mark.parametrize(("k", "needle"), [(k, n) for k, (_, n) in enumerate(VISEME_TRACKS)])
+def test_hostile_viseme_tracks(batch, k: int, needle: str) -> None:
+    assert_clean_error(batch[f"visemes:{k}"][0], "t.json", needle)

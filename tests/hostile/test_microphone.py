@@ -2,7 +2,9 @@
 
 Each case loads a file with ``FileMicrophone.from_file`` in a child process under a memory
 cap (tests/hostile/bounded.py), with the limits of ``WOZ_APP_LIMITS`` in force, and checks
-the error a user would see.
+the error a user would see.  The cases share one bounded child
+(:func:`tests.hostile.bounded.run_batch`, built by the ``batch`` fixture), except the FIFO,
+which runs alone.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import numpy as np
 import pytest
 import soundfile as sf
 
-from tests.hostile.bounded import assert_clean_error, run_bounded
+from tests.hostile.bounded import Outcome, assert_clean_error, python_case, run_batch, run_bounded
 
 LOADER = """
 import sys
@@ -47,29 +49,65 @@ def _header_only(path: Path) -> Path:
     return path
 
 
-@pytest.mark.parametrize(
-    ("make", "env", "needles"),
-    [
-        (
-            lambda p: os.truncate(_header_only(p), 600 * 2**20),
-            {},
-            ("max_audio_mb=512", "WOZ_APP_LIMITS"),
-        ),
-        (lambda p: _wav(p, 32_000), {"WOZ_APP_LIMITS": "max_duration_s=1"}, ("max_duration_s",)),
-        (
-            lambda p: _wav(p, 48_000, 48_000, channels=2),
-            {"WOZ_APP_LIMITS": "max_array_mb=0.1"},
-            ("max_array_mb",),
-        ),
-        (lambda p: p.symlink_to("/dev/zero"), {}, ("not a regular file",)),
-        (lambda p: os.mkfifo(p), {}, ("not a regular file",)),
-    ],
-    ids=["huge-sparse", "too-long", "decodes-too-big", "dev-zero", "fifo"],
-)
-def test_hostile_microphone_files(tmp_path: Path, make, env, needles) -> None:
-    path = tmp_path / "input.wav"
-    make(path)
-    line = assert_clean_error(_load(path, **env), "woz-app microphone: ", str(path), *needles)
+HOSTILE = {
+    "huge-sparse": (
+        lambda p: os.truncate(_header_only(p), 600 * 2**20),
+        {},
+        ("max_audio_mb=512", "WOZ_APP_LIMITS"),
+    ),
+    "too-long": (
+        lambda p: _wav(p, 32_000),
+        {"WOZ_APP_LIMITS": "max_duration_s=1"},
+        ("max_duration_s",),
+    ),
+    "decodes-too-big": (
+        lambda p: _wav(p, 48_000, 48_000, channels=2),
+        {"WOZ_APP_LIMITS": "max_array_mb=0.1"},
+        ("max_array_mb",),
+    ),
+    "dev-zero": (lambda p: p.symlink_to("/dev/zero"), {}, ("not a regular file",)),
+    "fifo": (lambda p: os.mkfifo(p), {}, ("not a regular file",)),
+}
+
+
+def _loader_case(path: Path, env: dict[str, str]):
+    code = f"import sys\nsys.argv = ['-c', {str(path)!r}]\n" + LOADER
+    return python_case(code, env=env)
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Outcome, Path]]:
+    """Every case but the FIFO, and the truncated WAV, in one bounded child."""
+    cases, paths = {}, {}
+    for name, (make, env, _) in HOSTILE.items():
+        if name != "fifo":
+            paths[name] = path = tmp_path_factory.mktemp(name) / "input.wav"
+            make(path)
+            cases[name] = _loader_case(path, env)
+    full = _wav(tmp_path_factory.mktemp("full") / "full.wav", 16_000)
+    paths["cut"] = cut = full.parent / "cut.wav"
+    cut.write_bytes(full.read_bytes()[:10_044])  # the header claims 1 s, 5000 frames remain
+    cases["cut"] = _loader_case(cut, {})
+    malformed = tmp_path_factory.mktemp("malformed")
+    for name, (make, _) in MALFORMED.items():  # each a file that fails in the header or samples
+        make(malformed / f"{name}.wav")
+    listed = [str(malformed / f"{name}.wav") for name in MALFORMED]
+    cases["malformed"] = python_case(f"import sys\nsys.argv = ['-c', *{listed!r}]\n" + BATCH)
+    paths["malformed"] = malformed
+    outcomes = run_batch(cases, timeout_s=240.0)
+    return {name: (outcomes[name], paths[name]) for name in cases}
+
+
+@pytest.mark.parametrize("name", list(HOSTILE))
+def test_hostile_microphone_files(tmp_path: Path, batch, name: str) -> None:
+    make, env, needles = HOSTILE[name]
+    if name == "fifo":  # alone: a regression here would hang
+        path = tmp_path / "input.wav"
+        make(path)
+        outcome = _load(path, **env)
+    else:
+        outcome, path = batch[name]
+    line = assert_clean_error(outcome, "woz-app microphone: ", str(path), *needles)
     assert len(line) < 400
 
 
@@ -99,14 +137,9 @@ for name in sys.argv[1:]:
 """
 
 
-def test_malformed_microphone_files(tmp_path: Path) -> None:
-    # One child for the lot: each is a file that fails in the header or the samples.
-    paths = []
-    for name, (make, _) in MALFORMED.items():
-        path = tmp_path / f"{name}.wav"
-        make(path)
-        paths.append(str(path))
-    outcome = run_bounded([sys.executable, "-c", BATCH, *paths], timeout_s=60.0)
+def test_malformed_microphone_files(batch) -> None:
+    outcome, folder = batch["malformed"]
+    paths = [str(folder / f"{name}.wav") for name in MALFORMED]
     assert outcome.returncode == 0 and "Traceback" not in outcome.stderr, outcome.stderr
     lines = outcome.stdout.splitlines()
     assert len(lines) == len(MALFORMED)
@@ -117,10 +150,7 @@ def test_malformed_microphone_files(tmp_path: Path) -> None:
             assert needle in line, (needle, line)
 
 
-def test_a_truncated_wav_plays_what_it_holds(tmp_path: Path) -> None:
-    full = _wav(tmp_path / "full.wav", 16_000)
-    cut = tmp_path / "cut.wav"
-    cut.write_bytes(full.read_bytes()[:10_044])  # the header claims 1 s, 5000 frames remain
-    outcome = _load(cut)
+def test_a_truncated_wav_plays_what_it_holds(batch) -> None:
+    outcome, _ = batch["cut"]
     assert outcome.returncode == 0, outcome.stderr
     assert outcome.stdout.split() == ["16000", "5000"]

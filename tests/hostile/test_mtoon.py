@@ -1,8 +1,8 @@
 """Hostile MToon parameters: the model still loads and renders, with one warning per field.
 
 The files are the add-on's MToon test models with their material JSON replaced in
-``tmp_path``; each runs ``woz-app inspect --json`` / ``woz-app render`` in a bounded child
-process (:mod:`tests.hostile.bounded`).
+a temporary folder; each runs ``woz-app inspect --json`` / ``woz-app render``, all four runs
+in one bounded child process (:func:`tests.hostile.bounded.run_batch`).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 
 from tests.character.glb_json import edited_copy
-from tests.hostile.bounded import woz_app
+from tests.hostile.bounded import Outcome, run_batch, woz_app_case
 from tests.paths import TESTDATA
 
 ADDON = TESTDATA / "vrm" / "addon"
@@ -51,14 +51,28 @@ def _v0(doc: dict[str, Any]) -> None:
             props[group] = values if i % 2 else JUNK[(i + j) % len(JUNK)]
 
 
-@pytest.mark.parametrize(
-    ("source", "edit"),
-    [("mtoon1_2_20_61_vrm1.vrm", _v1), ("mtoon1_2_20_61_vrm0.vrm", _v0)],
-    ids=["vrm1", "vrm0"],
-)
-def test_junk_mtoon_values_load_and_render(tmp_path: Path, source: str, edit) -> None:
-    path = edited_copy(ADDON / source, tmp_path / source, edit)
-    inspected = woz_app("inspect", "--json", str(path))
+SOURCES = {"vrm1": ("mtoon1_2_20_61_vrm1.vrm", _v1), "vrm0": ("mtoon1_2_20_61_vrm0.vrm", _v0)}
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Outcome, Outcome, Path]]:
+    """Inspect and render each model in one bounded child: id → (inspected, rendered, png)."""
+    cases, frames = {}, {}
+    for name, (source, edit) in SOURCES.items():
+        folder = tmp_path_factory.mktemp(name)
+        path = edited_copy(ADDON / source, folder / source, edit)
+        frames[name] = out = folder / "frame.png"
+        cases[f"{name}:inspect"] = woz_app_case("inspect", "--json", str(path))
+        cases[f"{name}:render"] = woz_app_case(
+            "render", "--character", str(path), "--out", str(out), "--size", "64x48"
+        )
+    outcomes = run_batch(cases, timeout_s=300.0)
+    return {n: (outcomes[f"{n}:inspect"], outcomes[f"{n}:render"], frames[n]) for n in SOURCES}
+
+
+@pytest.mark.parametrize("name", list(SOURCES))
+def test_junk_mtoon_values_load_and_render(batch, name: str) -> None:
+    inspected, rendered, out = batch[name]
     assert inspected.returncode == 0, inspected.stderr
     assert json.loads(inspected.stdout)["vertices"] > 0
     warnings = inspected.stderr_lines
@@ -66,7 +80,5 @@ def test_junk_mtoon_values_load_and_render(tmp_path: Path, source: str, edit) ->
     assert len(warnings) >= 8
     assert all(line.startswith("woz-app inspect: warning: materials[") for line in warnings)
     assert not any("1e999" in line or "'a'" in line for line in warnings)  # never the values
-    out = tmp_path / "frame.png"
-    rendered = woz_app("render", "--character", str(path), "--out", str(out), "--size", "64x48")
     assert rendered.returncode == 0, rendered.stderr
     assert out.is_file() and out.stat().st_size > 0

@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.render.in_process import woz_app
 from woz_app.render.framing import STAND_IN, FigureHeights, Framing, framing_camera, heights_of
 
 ADA = Path(__file__).resolve().parents[2] / "characters" / "ada"
@@ -83,20 +81,14 @@ def test_a_model_without_humanoid_bones_uses_proportions(testdata):
     assert heights.bottom_y < heights.hips_y < heights.eye_y < heights.top_y
 
 
-def _render(tmp_path: Path, framing: str) -> np.ndarray:
+def _render(capsys: pytest.CaptureFixture[str], tmp_path: Path, framing: str) -> np.ndarray:
+    """``woz-app render`` with ``framing`` (in this process: tests/render/in_process.py)."""
     from PIL import Image
 
     out = tmp_path / f"{framing}.png"
-    command = [sys.executable, "-m", "woz_app.cli", "render", "--out", str(out)]
-    command += ["--size", "160x120", "--framing", framing, "--no-shadows"]
-    proc = subprocess.run(
-        command,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env={**os.environ, "PYOPENGL_PLATFORM": "egl"},
-    )
-    assert proc.returncode == 0, proc.stderr
+    args = ["render", "--out", str(out), "--size", "160x120", "--framing", framing, "--no-shadows"]
+    status, stderr = woz_app(capsys, *args)
+    assert status == 0, stderr
     with Image.open(out) as image:
         return np.asarray(image.convert("RGB"), dtype=float)
 
@@ -110,10 +102,10 @@ def _head_width_px(rgb: np.ndarray) -> int:
 
 
 @pytest.mark.gl
-def test_render_frames_head_and_torso_by_default_and_the_whole_body_on_request(tmp_path):
+def test_render_frames_head_and_torso_by_default_and_the_whole_body_on_request(tmp_path, capsys):
     if not (ADA / "character.toml").is_file():
         pytest.fail("bundled character not built")
-    conversation = _head_width_px(_render(tmp_path, "conversation"))
-    full = _head_width_px(_render(tmp_path, "full"))
+    conversation = _head_width_px(_render(capsys, tmp_path, "conversation"))
+    full = _head_width_px(_render(capsys, tmp_path, "full"))
     # head to hips fill the frame: the head is drawn about twice as large as in the full view
     assert conversation > 1.4 * full > 0

@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pytest
 
+from tests.render.in_process import woz_app
 from woz_app.motion import Pose
 from woz_app.render import RenderError, ensure_gl_platform
 
@@ -108,12 +109,7 @@ def test_render_command_writes_a_png_of_the_requested_size(tmp_path):
     ("args", "message"),
     [(["--size", "12by7"], "size must look like"), (["--character", "/nonexistent.glb"], "exist")],
 )
-def test_render_command_errors_are_clear(tmp_path, args, message):
-    proc = subprocess.run(
-        [sys.executable, "-m", "woz_app.cli", "render", "--out", str(tmp_path / "x.png"), *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode != 0
-    assert message in proc.stderr
+def test_render_command_errors_are_clear(tmp_path, args, message, capsys):
+    status, stderr = woz_app(capsys, "render", "--out", str(tmp_path / "x.png"), *args)
+    assert status != 0
+    assert message in stderr

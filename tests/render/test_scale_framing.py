@@ -8,14 +8,12 @@ copies that are 0.6 m and 2.5 m tall in metres.
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from tests.character.scaled_models import ADA, rescaled_copy, root_scaled_copy
+from tests.render.in_process import woz_app
 from woz_app.motion import Pose
 from woz_app.render import ensure_gl_platform
 from woz_app.render.framing import (
@@ -44,19 +42,15 @@ def models(tmp_path_factory):
     }
 
 
-def _cli_render(path, out, *extra):
+def _cli_render(capsys, path, out, *extra):
+    """``woz-app render`` of ``path`` (in this process: tests/render/in_process.py)."""
     from PIL import Image
 
     size = f"{SIZE[0]}x{SIZE[1]}"
-    args = ["render", "--character", str(path), "--out", str(out), "--size", size, *extra]
-    proc = subprocess.run(
-        [sys.executable, "-m", "woz_app.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=180,
-        env={**os.environ, "PYOPENGL_PLATFORM": "egl"},
+    status, stderr = woz_app(
+        capsys, "render", "--character", str(path), "--out", str(out), "--size", size, *extra
     )
-    assert proc.returncode == 0, proc.stderr
+    assert status == 0, stderr
     with Image.open(out) as image:
         return np.asarray(image.convert("RGB"), dtype=np.int32)
 
@@ -85,16 +79,16 @@ def _coverage(image):
 
 
 @pytest.mark.parametrize("unit", ["centimetres", "millimetres"])
-def test_render_command_draws_a_centimetre_model_as_it_draws_ada(models, tmp_path, unit):
-    ada = _cli_render(models["ada"], tmp_path / "ada.png")
-    copy = _cli_render(models[unit], tmp_path / "copy.png")
+def test_render_command_draws_a_centimetre_model_as_it_draws_ada(models, tmp_path, unit, capsys):
+    ada = _cli_render(capsys, models["ada"], tmp_path / "ada.png")
+    copy = _cli_render(capsys, models[unit], tmp_path / "copy.png")
     assert 0.05 < _coverage(copy) < 0.6
     assert np.abs(copy - ada).mean() < 0.5  # the same picture, not a few giant triangles
 
 
 @pytest.mark.parametrize("name", ["small_0.6m", "tall_2.5m"])
-def test_render_command_frames_small_and_tall_figures(models, tmp_path, name):
-    image = _cli_render(models[name], tmp_path / "fig.png", "--framing", "full")
+def test_render_command_frames_small_and_tall_figures(models, tmp_path, name, capsys):
+    image = _cli_render(capsys, models[name], tmp_path / "fig.png", "--framing", "full")
     assert 0.05 < _coverage(image) < 0.75  # figure and floor (the figure alone: see below)
     differs = np.abs(image - image[0, 0]).sum(axis=-1) > 12
     assert not differs[:3].any()  # a margin above the head: nothing cut at the top
