@@ -122,16 +122,6 @@ class PoseBatch:
             any_morph=channels.any_morph,
         )
 
-    @classmethod
-    def of_poses(cls, poses: list[Pose], channels: Channels) -> PoseBatch:
-        """Stack per-character poses (that define exactly ``channels``) into one batch."""
-        return cls(
-            np.stack([p.rotations for p in poses]),
-            np.stack([p.weights for p in poses]),
-            np.stack([p.root_position for p in poses]) if channels.root_position else None,
-            np.stack([p.root_rotation for p in poses]) if channels.root_rotation else None,
-        )
-
 
 def neutral_rotations(batch: int, joints: int) -> FloatArray:
     """Return ``(batch, joints, 4)`` identity quaternions (a new array)."""
