@@ -9,10 +9,18 @@ deeper than ``max_json_depth``, a line longer than ``max_event_line_kb`` — mea
 corrupted or edited and raises :class:`~woz_app.session.errors.SessionLogError` naming the line.
 The file may be at most ``max_log_mb`` (:mod:`woz_app.limits`); a larger one, or one that is
 not a regular file, raises :class:`~woz_app.session.errors.SessionFileError`.
+
+A :class:`LoadedSession` gives its events and streams as column tables for analysis
+(:mod:`woz_app.session.tables`): :meth:`LoadedSession.table` per event type,
+:meth:`LoadedSession.stream_table` for ``tracker``, ``mic``, ``frames`` and
+``character_state``, and the same as pandas DataFrames (:meth:`LoadedSession.to_frame`,
+:meth:`LoadedSession.stream_frame`) when pandas is installed — it is not a dependency of
+woz-app, and is imported only by those two methods.
 """
 
 from __future__ import annotations
 
+import importlib
 import json
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -21,12 +29,27 @@ from typing import Any, Final
 
 from woz_app.errors import InputFileError, InputLimitError
 from woz_app.limits import Limits, current_limits
-from woz_app.safe_files import parse_json, read_bytes
-from woz_app.session.errors import SessionFileError, SessionLogError
+from woz_app.safe_files import decode_text, parse_json, read_bytes
+from woz_app.session.errors import SessionError, SessionFileError, SessionLogError
 from woz_app.session.events import Event
 from woz_app.session.metadata import read_session_json
+from woz_app.session.tables import (
+    STREAM_FILES,
+    ParsedStream,
+    Table,
+    character_state_table,
+    event_table,
+    parse_stream,
+)
 
-__all__ = ["FALLBACK_FILE", "EventLog", "LoadedSession", "load_session", "read_events"]
+__all__ = [
+    "FALLBACK_FILE",
+    "EventLog",
+    "LoadedSession",
+    "load_session",
+    "read_events",
+    "read_stream",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,6 +126,132 @@ class LoadedSession:
     def events(self) -> Sequence[Event]:
         """Shorthand for ``log.events``."""
         return self.log.events
+
+    @property
+    def all_events(self) -> tuple[Event, ...]:
+        """The events of ``events.jsonl`` and of the fallback file, sorted by ``t``.
+
+        Ties keep their order (``events.jsonl`` first).  Without a fallback file this is
+        ``events`` sorted by time (events logged with an age, such as a speaking change the
+        detector confirmed later, are written after events that came later).
+        """
+        extra = self.fallback.events if self.fallback is not None else ()
+        return tuple(sorted((*self.log.events, *extra), key=lambda e: float(e.t)))
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        """The event types in the log, in the order they first appear (by time)."""
+        return tuple(dict.fromkeys(e.type for e in self.all_events))
+
+    @property
+    def streams(self) -> tuple[str, ...]:
+        """The streams the session has, in this order.
+
+        ``tracker``, ``mic`` and ``frames`` when their ``.tsv`` file exists, then
+        ``character_state`` when the log holds such events.
+        """
+        names = [n for n in STREAM_FILES if (self.folder / f"{n}.tsv").exists()]
+        if any(e.type == "character_state" for e in self.all_events):
+            names.append("character_state")
+        return tuple(names)
+
+    def table(self, kind: str, *, flat: bool = False) -> Table:
+        """Return the events of type ``kind`` as columns (``dict[str, list]``).
+
+        ``t`` (session seconds) and ``source`` first, then one column per field seen in any
+        event of that type, ``None`` where an event lacks it; ``flat=True`` splits vector
+        fields into ``_x``/``_y``/``_z`` columns (:func:`woz_app.session.tables.event_table`).
+        A type the log does not hold gives the two columns with no rows.  The fallback file's
+        events are included; rows are in time order.
+        """
+        return event_table(self.all_events, kind, flat=flat)
+
+    def stream(self, name: str, *, limits: Limits | None = None) -> ParsedStream:
+        """Read the stream file ``<name>.tsv`` (``tracker``, ``mic``, ``frames``).
+
+        Raises
+        ------
+        SessionFileError
+            If ``name`` is not a stream file name, or the file is missing, not a regular file,
+            larger than ``max_stream_mb``, not UTF-8 or malformed (the message names the file
+            and line).
+        """
+        if name not in STREAM_FILES:
+            raise SessionFileError(
+                f"{self.folder}: no stream file named {name!r}; the stream files are "
+                + ", ".join(STREAM_FILES),
+                self.folder,
+            )
+        return read_stream(self.folder / f"{name}.tsv", limits=limits)
+
+    def stream_table(self, name: str, *, limits: Limits | None = None) -> Table:
+        """Return a continuous stream as columns, ``t`` first.
+
+        ``name`` is ``tracker``, ``mic``, ``frames`` (their ``.tsv`` files, see
+        :meth:`stream`) or ``character_state`` (those events, flattened:
+        :func:`woz_app.session.tables.character_state_table`).
+
+        Raises
+        ------
+        SessionFileError
+            As :meth:`stream`.
+        """
+        if name == "character_state":
+            return character_state_table(self.all_events)
+        return self.stream(name, limits=limits).table
+
+    def to_frame(self, kind: str, *, flat: bool = False) -> Any:
+        """Return :meth:`table` as a ``pandas.DataFrame`` (pandas is imported only here).
+
+        Raises
+        ------
+        SessionError
+            If pandas is not installed.
+        """
+        pandas = _pandas(f"to_frame({kind!r})", "table")
+        return pandas.DataFrame(self.table(kind, flat=flat))
+
+    def stream_frame(self, name: str, *, limits: Limits | None = None) -> Any:
+        """Return :meth:`stream_table` as a ``pandas.DataFrame``.
+
+        Raises
+        ------
+        SessionError
+            If pandas is not installed (checked before the stream is read).
+        SessionFileError
+            As :meth:`stream`.
+        """
+        pandas = _pandas(f"stream_frame({name!r})", "stream_table")
+        return pandas.DataFrame(self.stream_table(name, limits=limits))
+
+
+def _pandas(call: str, plain: str) -> Any:
+    """Import pandas, or raise a :class:`SessionError` that says it is missing."""
+    try:
+        return importlib.import_module("pandas")
+    except ImportError as exc:
+        raise SessionError(
+            f"LoadedSession.{call} needs pandas, which is not installed (pip install pandas); "
+            f"LoadedSession.{plain}() gives the same columns as a dict of lists"
+        ) from exc
+
+
+def read_stream(path: Path | str, *, limits: Limits | None = None) -> ParsedStream:
+    """Read a stream file (``tracker.tsv`` …) as a table (see :func:`parse_stream`).
+
+    Raises
+    ------
+    SessionFileError
+        If the file is missing, not a regular file, larger than ``max_stream_mb``, not UTF-8
+        or malformed; the message names the file (and the line) and never quotes it.
+    """
+    path = Path(path)
+    try:
+        data = read_bytes(path, "max_stream_mb", what="session stream file", limits=limits)
+        text = decode_text(data, path, what="session stream file")
+    except (InputFileError, InputLimitError) as exc:
+        raise SessionFileError(str(exc), path) from exc
+    return parse_stream(text, path)
 
 
 FALLBACK_FILE: Final = "events.fallback.jsonl"
