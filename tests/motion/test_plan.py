@@ -42,7 +42,7 @@ from woz_app.motion import (
 )
 from woz_app.motion.choice import State, Transition
 from woz_app.motion.params import uniform
-from woz_app.motion.plan import Plan, can_compile, compile_tree
+from woz_app.motion.plan import Plan, can_compile, clear_plans, compile_tree
 from woz_app.motion.signals import Curve
 
 JOINTS = ("hips", "spine", "chest", "neck", "head", "leftUpperArm")
@@ -150,6 +150,18 @@ KINDS: dict[str, Callable[[], Motion]] = {
         MultiBlend([Loop(clip(k, grid=1)) for k in (38, 39, 40)], [0.5, 0.3, 0.2]),
         Loop(clip(41, JOINTS[:2], (), grid=1)),
     ),
+    "clip blend of morph-only cubic clips": lambda: MultiBlend(
+        [clip(k, (), MORPHS, interpolation="cubic") for k in (100, 101)], [0.7, 0.3]
+    ),
+    "clip blend of rotation-only clips": lambda: MultiBlend(
+        [clip(k, JOINTS, ()) for k in (102, 103, 104)], [1.0, 2.0, 3.0]
+    ),
+    "clip blend with a negative weight": lambda: MultiBlend(
+        [clip(k) for k in (105, 106, 107)], [-1.0, 2.0, 0.5]
+    ),
+    "clip blend under one time chain": lambda: MultiBlend(
+        [TimeScale(TimeOffset(Loop(clip(k, grid=1)), 0.2), 1.5) for k in (108, 109)], [0.4, 0.6]
+    ),
     "multiblend fused with heavy change": lambda: MultiBlend(
         [TimeScale(clip(k), 1.5) for k in (42, 43)], [Curve([0.0, 1.0], [0.0, 1.0]), 0.5]
     ),
@@ -187,7 +199,43 @@ def test_a_shared_lookup_and_fused_clips_are_used() -> None:
     # one loop phase, one key lookup, the three blended clips in one step, the layer in another
     assert kinds.count("LoopTimeStep") == 1
     assert kinds.count("LookupStep") == 1
-    assert kinds.count("KeyframesStep") == 2
+    assert kinds.count("ClipBlendStep") == 1
+    assert kinds.count("KeyframesStep") == 1
+
+
+@pytest.mark.parametrize(
+    ("kind", "one_step"),
+    [
+        ("multiblend constant", True),
+        ("clip blend of morph-only cubic clips", True),
+        ("clip blend of rotation-only clips", True),
+        ("clip blend with a negative weight", True),
+        ("clip blend under one time chain", True),
+        ("multiblend zero weights", True),
+        ("multiblend signal weights", False),  # weights change: the two-step form
+        ("multiblend different channels", False),
+        ("multiblend fused with heavy change", False),
+    ],
+)
+def test_constant_blends_of_clips_on_one_clock_are_one_step(kind: str, one_step: bool) -> None:
+    tree = KINDS[kind]()
+    compile_tree(tree)
+    assert isinstance(tree._plan, Plan)
+    kinds = [type(s).__name__ for s in tree._plan._steps]
+    assert ("ClipBlendStep" in kinds) is one_step
+
+
+def test_a_cubic_or_rooted_clip_blend_keeps_the_two_step_form() -> None:
+    def cubic() -> Motion:
+        return MultiBlend([clip(k, interpolation="cubic") for k in (110, 111)], [0.5, 0.5])
+
+    def rooted() -> Motion:
+        return MultiBlend([clip(k, root=True) for k in (112, 113)], [0.5, 0.5])
+
+    for build in (cubic, rooted):
+        tree = check(build)
+        assert isinstance(tree._plan, Plan)
+        assert "ClipBlendStep" not in [type(s).__name__ for s in tree._plan._steps]
 
 
 # ---------------------------------------------------------------------- dynamic nodes above islands
@@ -434,10 +482,41 @@ def test_the_polynomial_sine_of_large_batches_is_sin_to_1e_11(x: float) -> None:
     assert abs(float(_small_sin(np.array([x]))[0]) - math.sin(x)) < 1.3e-11
 
 
+def _blend_member(
+    k: int, *, weights: tuple[float, ...] = (0.5, 0.3, 0.2), swap: bool = False
+) -> Motion:
+    """A constant blend of three large-angle clips on subsets of the channels, own phase."""
+    seeds = (121, 120, 122) if swap else (120, 121, 122)
+    return TimeOffset(MultiBlend([clip(s) for s in seeds], list(weights)), -0.13 * k)
+
+
+@pytest.mark.parametrize(
+    ("name", "one_step"),
+    [("same weights and clips", True), ("own weights", False), ("clips swapped", False)],
+)
+def test_a_batch_of_clip_blends_equals_each_character_alone(name: str, one_step: bool) -> None:
+    def member(k: int) -> Motion:
+        if name == "own weights":
+            return _blend_member(k, weights=(0.5, 0.3 + 0.01 * k, 0.2))
+        return _blend_member(k, swap=name == "clips swapped" and k % 2 == 1)
+
+    crowd = [member(k) for k in range(9)]
+    alone = [member(k) for k in range(9)]
+    for m in alone:
+        clear_plans(m)
+    for t in TIMES:
+        for pose, motion in zip(sample_all(crowd, t), alone, strict=True):
+            assert_same(pose, motion.sample(t))
+    lead = crowd[0]._plan
+    assert isinstance(lead, Plan)
+    (batched,) = [p for p in lead._batches.values() if p is not None]
+    assert batched.batch_size == 9
+    assert ("ClipBlendStep" in [type(s).__name__ for s in batched._steps]) is one_step
+
+
 def test_a_large_crowd_batch_equals_each_character_alone() -> None:
     # 40 characters × 3 fused clips × 55 joints: large enough for the polynomial-sine path
     from woz_app.bench.crowd import same_work_character
-    from woz_app.motion.plan import clear_plans
 
     crowd = [same_work_character(0.37 * k % 4.0) for k in range(40)]
     alone = [same_work_character(0.37 * k % 4.0) for k in range(40)]

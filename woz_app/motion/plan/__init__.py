@@ -59,6 +59,8 @@ class Plan:
         self.layout = roots[0].layout
         self.channels: Channels = compiled.channels
         self.signature = compiled.signature
+        # hashed once: a signature is a deep tuple, and sample_all groups by it every frame
+        self.group_key: tuple[int, int] = (hash(self.layout), hash(self.signature))
         self._output = compiled.output
         self._registers: list[object] = [None] * compiled.n_registers
         self._steps = []
@@ -170,13 +172,13 @@ def sample_all(motions: Sequence[Motion], t: float) -> list[Pose]:
     structure are evaluated together as one batched plan; the others are sampled one by one.
     """
     out: list[Pose | None] = [None] * len(motions)
-    groups: dict[tuple[object, ...], list[int]] = {}
+    groups: dict[tuple[int, int], list[int]] = {}
     for i, m in enumerate(motions):
         if m._plan is None and can_compile(m):
             compile_tree(m)
         plan = m._plan
         if isinstance(plan, Plan) and plan.roots == (m,):
-            groups.setdefault((m.layout, plan.signature), []).append(i)
+            groups.setdefault(plan.group_key, []).append(i)  # checked in full by batched_with
         else:
             out[i] = m.sample(t)
     for members in groups.values():

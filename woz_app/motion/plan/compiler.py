@@ -26,6 +26,7 @@ from woz_app.motion.combiners import Add, Blend, MultiBlend, Override, Subtract
 from woz_app.motion.keyframes import Keyframes
 from woz_app.motion.loop import Loop
 from woz_app.motion.plan.batch import Channels, PoseBatch, neutral_rotations
+from woz_app.motion.plan.clip_blend import ClipBlendStep, clip_blend_parts
 from woz_app.motion.plan.keyframe_step import (
     MAX_KEY_GROUPS,
     KeyframesStep,
@@ -324,18 +325,23 @@ class _Compiler:
 
     def _multiblend(self, nodes: list[Motion], time: int) -> tuple[int, Channels]:
         blends = [n for n in nodes if isinstance(n, MultiBlend)]
-        fused = self._fused_clips(nodes, time) if len(blends[0].children) > 1 else None
+        width = len(blends[0].children)
+        per_child = [[m.weights[k] for m in blends] for k in range(width)]
+        constants = [[_constant_weight(s) for s in row] for row in per_child]
+        flat = [c for row in constants for c in row]
+        weights = None if None in flat else np.array(constants, dtype=np.float64).T.copy()  # (B, k)
+        if width > 1 and weights is not None:
+            blended = self._clip_blend(nodes, time, weights)
+            if blended is not None:
+                return blended
+        fused = self._fused_clips(nodes, time) if width > 1 else None
         if fused is not None:
-            reg, channels, width = fused
+            reg, channels, _ = fused
             kids = [(reg, channels)] * width
         else:
             kids = self.children(nodes, time)
         if len(kids) == 1:
             return kids[0]
-        per_child = [[m.weights[k] for m in blends] for k in range(len(kids))]
-        constants = [[_constant_weight(s) for s in row] for row in per_child]
-        flat = [c for row in constants for c in row]
-        weights = None if None in flat else np.array(constants, dtype=np.float64).T.copy()  # (B, k)
         self.signature.append(weights is None)
         chans = [c for _, c in kids]
         step = MultiBlendStep(
@@ -349,6 +355,42 @@ class _Compiler:
         )
         return self.emit(step), _union(chans)
 
+    def _clip_chains(self, nodes: list[Motion]) -> list[Keyframes] | None:
+        """Return the clips under a blend's children (clip-major) when each is one time chain.
+
+        Each child must be a chain of the same time transforms with equal parameters (pure
+        loops without a smoothed wrap, time scales, offsets, windows) ending in a
+        ``Keyframes``; ``None`` otherwise.
+        """
+        width = len(nodes[0].children)
+        chains = [[_time_chain(n.children[k]) for k in range(width)] for n in nodes]
+        if any(c is None for row in chains for c in row):
+            return None
+        keys = [[c[0] for c in row if c is not None] for row in chains]
+        if any(len(set(row)) != 1 for row in keys):
+            return None
+        return [c[1] for k in range(width) for row in chains if (c := row[k]) is not None]
+
+    def _clip_blend(
+        self, nodes: list[Motion], time: int, weights: FloatArray
+    ) -> tuple[int, Channels] | None:
+        """Emit a constant-weight blend of clips on one clock as one :class:`ClipBlendStep`."""
+        clips = self._clip_chains(nodes)
+        if clips is None:
+            return None
+        try:
+            parts = clip_blend_parts(clips, self.layout, len(nodes), weights)
+        except NotCompilable:
+            return None
+        if parts is None:
+            return None
+        tau = self._chain_time([n.children[0] for n in nodes], time)
+        step = ClipBlendStep(parts, weights, self.lookup(tau)(parts.key_times), self.reg())
+        self.signature.append(("clip_blend", len(clips) // len(nodes), parts.inner.structure))
+        channels = step.channels(parts, self.layout)
+        self.signature.append(channels.signature())
+        return self.emit(step), channels
+
     def _fused_clips(self, nodes: list[Motion], time: int) -> tuple[int, Channels, int] | None:
         """Sample a blend's clips in one step when they share time transforms and key times.
 
@@ -359,15 +401,11 @@ class _Compiler:
         and ``k``; ``None`` when the children are not like that (they compile one by one).
         """
         width = len(nodes[0].children)
-        chains = [[_time_chain(n.children[k]) for k in range(width)] for n in nodes]
-        if any(c is None for row in chains for c in row):
-            return None
-        keys = [[c[0] for c in row if c is not None] for row in chains]
-        if any(len(set(row)) != 1 for row in keys):
+        clips = self._clip_chains(nodes)
+        if clips is None:
             return None
         # the first child's chain gives the time register every child's clip is sampled at
         tau = self._chain_time([n.children[0] for n in nodes], time)
-        clips = [c[1] for k in range(width) for row in chains if (c := row[k]) is not None]
         src = tau if len(nodes) == 1 else self.emit(TileTimeStep(tau, self.reg(), width))
         mark = len(self.steps)
         try:
