@@ -29,6 +29,7 @@ COMMANDS: dict[str, str] = {
     "lipsync": "make a viseme track from speech audio",
     "simulate": "run the character headless from a scenario file into a session folder",
     "export": "write a session folder as BIDS events and physio files, or as CSV tables",
+    "report": "write a session folder as one static HTML page: timeline, plots and rates",
 }
 
 
