@@ -199,8 +199,8 @@ def test_a_shared_lookup_and_fused_clips_are_used() -> None:
     # one loop phase, one key lookup, the three blended clips in one step, the layer in another
     assert kinds.count("LoopTimeStep") == 1
     assert kinds.count("LookupStep") == 1
-    assert kinds.count("ClipBlendStep") == 1
-    assert kinds.count("KeyframesStep") == 1
+    assert kinds.count("ClipBlendStep") == 2
+    assert "KeyframesStep" not in kinds  # one slerped and one linear group: the lean step
 
 
 @pytest.mark.parametrize(
@@ -222,7 +222,7 @@ def test_constant_blends_of_clips_on_one_clock_are_one_step(kind: str, one_step:
     compile_tree(tree)
     assert isinstance(tree._plan, Plan)
     kinds = [type(s).__name__ for s in tree._plan._steps]
-    assert ("ClipBlendStep" in kinds) is one_step
+    assert ("MultiBlendStep" not in kinds) is one_step
 
 
 def test_a_cubic_or_rooted_clip_blend_keeps_the_two_step_form() -> None:
@@ -235,7 +235,7 @@ def test_a_cubic_or_rooted_clip_blend_keeps_the_two_step_form() -> None:
     for build in (cubic, rooted):
         tree = check(build)
         assert isinstance(tree._plan, Plan)
-        assert "ClipBlendStep" not in [type(s).__name__ for s in tree._plan._steps]
+        assert "MultiBlendStep" in [type(s).__name__ for s in tree._plan._steps]
 
 
 # ---------------------------------------------------------------------- dynamic nodes above islands
@@ -511,7 +511,7 @@ def test_a_batch_of_clip_blends_equals_each_character_alone(name: str, one_step:
     assert isinstance(lead, Plan)
     (batched,) = [p for p in lead._batches.values() if p is not None]
     assert batched.batch_size == 9
-    assert ("ClipBlendStep" in [type(s).__name__ for s in batched._steps]) is one_step
+    assert ("MultiBlendStep" not in [type(s).__name__ for s in batched._steps]) is one_step
 
 
 def test_a_large_crowd_batch_equals_each_character_alone() -> None:

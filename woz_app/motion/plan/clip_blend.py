@@ -214,18 +214,22 @@ class ClipBlendStep(Step):
             # slerp weights sin((1-s)θ), sin(sθ) for every track, then the ends' weighted sum
             w = np.sin(np.multiply.outer((1.0 - s, s), self.theta[i]))  # (2, k·C)
             q = np.einsum("axc,ac->xc", self.ends[i], w).reshape(4, self.k, -1)
+            if self.k == 1:  # one clip: its slerp as it is
+                return self._place_one(q[:, 0].T[None]), self._morphs_one(i, s)
             signed = np.copysign(self.column, np.einsum("xkc,xc->kc", q, q[:, self.heavy]))
             acc = np.einsum("xkc,kc->xc", q, signed)  # (4, C)
             unit = acc / np.sqrt(np.einsum("xc,xc->c", acc, acc))
-            tracks = unit.T[None]  # (1, C, 4)
-            if self.j_idx is None:
-                rot = tracks
-            else:
-                rot = neutral_rotations(1, self.n_joints)
-                rot[0, self.j_idx] = tracks[0]
+            rot = self._place_one(unit.T[None])  # (1, C, 4) tracks
         else:
             rot = neutral_rotations(1, self.n_joints)
         return rot, self._morphs_one(i, s)
+
+    def _place_one(self, tracks: FloatArray) -> FloatArray:
+        if self.j_idx is None:
+            return tracks
+        rot = neutral_rotations(1, self.n_joints)
+        rot[0, self.j_idx] = tracks[0]
+        return rot
 
     def _morphs_one(self, i: int, s: float) -> FloatArray:
         if self.morphs is None:
@@ -248,23 +252,32 @@ class ClipBlendStep(Step):
                 e[:, :, 0] * sin((1.0 - s2) * th)[:, :, None]
                 + e[:, :, 1] * sin(s2 * th)[:, :, None]
             )  # (k, B, 4, C)
+            if self.k == 1:
+                return self._place_many(q[0].transpose(0, 2, 1)), self._morphs_many(idx, s)
             signed = np.copysign(self.column, (q * q[self.heavy]).sum(axis=2))  # (k, B, C)
             acc = (q * signed[:, :, None]).sum(axis=0)  # (B, 4, C)
             unit = acc / np.sqrt((acc * acc).sum(axis=1))[:, None]
-            tracks = unit.transpose(0, 2, 1)  # (B, C, 4)
-            if self.j_idx is None:
-                rot = tracks
-            else:
-                rot = neutral_rotations(b, self.n_joints)
-                rot[:, self.j_idx] = tracks
+            rot = self._place_many(unit.transpose(0, 2, 1))  # (B, C, 4) tracks
         else:
             rot = neutral_rotations(b, self.n_joints)
+        return rot, self._morphs_many(idx, s)
+
+    def _place_many(self, tracks: FloatArray) -> FloatArray:
+        if self.j_idx is None:
+            return tracks
+        rot = neutral_rotations(len(tracks), self.n_joints)
+        rot[:, self.j_idx] = tracks
+        return rot
+
+    def _morphs_many(self, idx: IndexArray, s: FloatArray) -> FloatArray:
+        b = len(s)
         if self.morphs is None:
-            return rot, np.zeros((b, self.n_morphs))
+            return np.zeros((b, self.n_morphs))
         c = self.morphs[idx]  # (B, 2 or 4, Cm)
         s3 = s[:, None]
         if self.linear:
             v = c[:, 0] + s3 * c[:, 1]
         else:
             v = c[:, 0] + s3 * (c[:, 1] + s3 * (c[:, 2] + s3 * c[:, 3]))
-        return rot, v
+        out: FloatArray = v
+        return out

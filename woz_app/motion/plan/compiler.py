@@ -264,6 +264,17 @@ class _Compiler:
     # ------------------------------------------------------------------ leaves
     def _keyframes(self, nodes: list[Motion], time: int) -> tuple[int, Channels]:
         clips = [n for n in nodes if isinstance(n, Keyframes)]
+        ones = np.ones((len(clips), 1))
+        try:
+            parts = clip_blend_parts(clips, self.layout, len(clips), ones)
+        except NotCompilable:
+            parts = None  # the general step below says why
+        if parts is not None:  # one slerped and one polynomial group: the lean step
+            lean = ClipBlendStep(parts, ones, self.lookup(time)(parts.key_times), self.reg())
+            self.signature.append(("clip", parts.inner.structure))
+            lean_channels = lean.channels(parts, self.layout)
+            self.signature.append(lean_channels.signature())
+            return self.emit(lean), lean_channels
         step = KeyframesStep(
             clips, self.layout, self.reg(), self.lookup(time), merged=self.batch == 1
         )
