@@ -26,9 +26,10 @@ from typing import TYPE_CHECKING, Any
 
 from woz_app import __version__
 from woz_app.control import ClipLayer, ClipPlayer, DeskConfig, DeskController, Level
+from woz_app.control.clip_player import ClipLog
 from woz_app.errors import WozError
 from woz_app.render import ensure_gl_platform
-from woz_app.session import Clock, SessionClock
+from woz_app.session import Clock, JsonValue, SessionClock, Source
 
 if TYPE_CHECKING:
     from PySide6.QtWidgets import QApplication, QWidget
@@ -355,6 +356,7 @@ def build_desk(
 
     clips = desk_clips(character, messages.append)
     decisions = DecisionLog()
+    behaviour_clips: list[Path] = []
     loaded = load_character_behaviour(
         behaviour,
         character,
@@ -362,6 +364,7 @@ def build_desk(
         decisions,
         options.seed,
         utterances=utterance_setup(character, clips),
+        read=behaviour_clips,
     )
     from woz_app.character.character_stages import with_base_stages, with_secondary_stages
     from woz_app.motion.plan import compile_tree
@@ -413,8 +416,14 @@ def build_desk(
         audio_device=options.audio_device,
         on_panic=lambda: player.stop(),
     )
+    controller.config = replace(
+        config,
+        files=desk_files(character_path, character, behaviour, behaviour_clips, utterances),
+    )
     layer = ClipLayer(utterances.motion, clips=clips.values())
-    player = ClipPlayer(layer, clips, controller.log_gesture)
+    player = ClipPlayer(
+        layer, clips, controller.log_gesture, clip_log(controller, animation_clock.now)
+    )
     # what the participant sees: lookAt maps, constraints and spring bones over everything
     staged = with_secondary_stages(layer, character)
     compile_tree(staged)  # the stages may have moved the behaviour onto a wider layout
@@ -452,6 +461,43 @@ def build_desk(
     )
     problem = messages[0] if character is None and character_path is not None and messages else None
     return Desk(app, window, controller, loop, animation_clock, player, utterances, living, problem)
+
+
+def desk_files(
+    character_path: Path | None,
+    character: Character | None,
+    behaviour: Path | None,
+    behaviour_clips: list[Path],
+    utterances: DeskUtterances,
+) -> tuple[tuple[str, Path], ...]:
+    """Return ``(role, path)`` of every file the desk read, for ``session.json``'s ``files``.
+
+    The character's file, model and clips, the behaviour and the clips its ``src=`` loaded,
+    the utterance library's file and its utterances' audio and tracks
+    (:mod:`woz_app.control.session_files`).
+    """
+    from woz_app.control.session_files import character_files, library_files
+
+    files = character_files(character_path, character)
+    if behaviour is not None:
+        files.append(("behaviour", behaviour))
+    files.extend(("behaviour_clip", p) for p in behaviour_clips)
+    files.extend(library_files(utterances.library))
+    return tuple(files)
+
+
+def clip_log(controller: DeskController, now: Callable[[], float]) -> ClipLog:
+    """Return the clip player's log: its events at their animation time, as session events.
+
+    ``t`` is the layer's (animation clock) time, ``None``: now; the event is logged at the
+    session time ``now() - t`` seconds ago, source ``operator``.
+    """
+
+    def log(kind: str, fields: dict[str, JsonValue], t: float | None) -> None:
+        age = 0.0 if t is None else now() - t
+        controller.log_event(kind, fields, Source.OPERATOR, age_s=age)
+
+    return log
 
 
 def character_heard(utterances: DeskUtterances) -> bool:

@@ -147,16 +147,16 @@ def test_desk_settings_are_logged_only_during_a_session(make_desk):
     assert [e.type for e in load_session(folder).events].count("parameter") == 1
 
 
-def test_frames_log_character_state_at_10_hz_during_a_session(make_desk):
+def test_character_state_is_logged_at_the_tick_time_given_during_a_session(make_desk):
     from woz_app.motion import Pose
 
     desk, clock = make_desk()
-    desk.on_frame(Pose.neutral())  # no session: nothing to log
+    assert desk.log_character_state(0.0, Pose.neutral()) is None  # no session: nothing
     desk.start_session(SessionForm(participant="P1"))
-    for _ in range(90):
-        desk.on_frame(Pose.neutral())
-        clock.advance(1 / 90)
+    clock.advance(0.37)  # the frame loop hands the exact ticks k/10, whatever the frame time
+    for k in range(3):
+        desk.log_character_state(k / 10, Pose.neutral())
     folder = desk.stop_session()
     states = load_session(folder).log.of_type("character_state")
-    assert len(states) == 10
+    assert [s.t for s in states] == [0.0, 0.1, 0.2]
     assert states[0].fields["gaze"] == [0.0, 0.0, 1.0]

@@ -4,8 +4,9 @@
 [--utterances DIR]`` runs the character's behaviour (default: the bundled character) with its
 utterances (default: the bundled ``utterances/demo``) through the scenario, without a window
 or an audio device, and writes a session folder into ``DIR`` as a live session does
-(``session.json`` with the scenario hashed among the files, ``events.jsonl``, ``tracker.tsv``,
-``mic.tsv``).  Time advances in fixed 90 Hz frames
+(``session.json`` with the seed used and every file read — scenario, character file, model,
+clips, behaviour and its clips, utterance audio and tracks — hashed in its ``files`` list,
+``events.jsonl``, ``tracker.tsv``, ``mic.tsv``).  Time advances in fixed 90 Hz frames
 (:class:`woz_app.control.simulate.Simulation`); the audio engine runs on a null backend
 stepped with the frames, so utterances start and end with their real audio timing.  The same
 scenario, seed and files give the same ``events.jsonl``.
@@ -215,6 +216,7 @@ def simulate(
     from woz_app.behaviour.utterance_tag import UtteranceSetup
     from woz_app.character.clip_files import character_clips_all
     from woz_app.control.character_motion import behaviour_path
+    from woz_app.control.session_files import character_files, library_files
     from woz_app.control.simulate import (
         RATE_HZ,
         Simulation,
@@ -225,6 +227,7 @@ def simulate(
     from woz_app.gui.audio_output import EngineOutput
     from woz_app.gui.utterance_media import default_library, load_desk_cues
     from woz_app.session import FileRef, ManualClock, Session, SessionMetadata
+    from woz_app.session.metadata import read_files
 
     character_path = options.character if options.character is not None else bundled_character()
     if character_path is None:
@@ -242,19 +245,28 @@ def simulate(
     def desk_tags(log: DecisionLog) -> tuple[TagSpec, ...]:
         return simulation_tags(log, setup)
 
+    behaviour_clips: list[Path] = []
     behaviour = (
         load_simulated_behaviour(
-            behaviour_file, character, decisions, options.seed, tags or desk_tags
+            behaviour_file, character, decisions, options.seed, tags or desk_tags, behaviour_clips
         )
         if behaviour_file is not None
         else None
     )
     library = options.utterances if options.utterances is not None else default_library()
     cues: list[UtteranceCue] = []
+    loaded_library = None
     if library is not None:
         if not (library / "utterances.toml").is_file():
             raise FileNotFoundError(f"{library}: no utterances.toml in this folder")
-        _, cues = load_desk_cues(library, AUDIO_RATE_HZ, 1)
+        loaded_library, cues = load_desk_cues(library, AUDIO_RATE_HZ, 1)
+    files = [
+        ("scenario", options.scenario),
+        *character_files(character_path, character),
+        *([("behaviour", behaviour_file)] if behaviour_file is not None else []),
+        *(("behaviour_clip", p) for p in behaviour_clips),
+        *library_files(loaded_library),
+    ]
 
     clock = ManualClock(wall_time_s=time.time())
     backend = NullBackend(AUDIO_RATE_HZ, 1, AUDIO_BLOCK, threaded=False)
@@ -291,6 +303,7 @@ def simulate(
             utterances=FileRef.of(library) if library is not None else None,
             behaviour=FileRef.of(behaviour_file) if behaviour_file is not None else None,
             seed=behaviour.seed if behaviour is not None else options.seed,
+            files=read_files(files),
             extra={
                 "scenario": FileRef.of(options.scenario).to_json(),
                 "simulate": {

@@ -22,6 +22,7 @@ from woz_app.character.character_stages import with_base_stages
 from woz_app.character.clip_files import clip_loaders
 from woz_app.character.model import Character
 from woz_app.control.idle import idle_motion
+from woz_app.control.session_files import RecordingLoaders
 from woz_app.errors import WozError
 from woz_app.motion import Behaviour, ClipLoaders, Motion, load_behaviour
 from woz_app.motion.plan import compile_tree
@@ -65,6 +66,7 @@ def load_character_behaviour(
     decisions: DecisionLog,
     seed: int | None = None,
     utterances: UtteranceSetup | None = None,
+    read: list[Path] | None = None,
 ) -> Behaviour | None:
     """Load the behaviour file with the automatic behaviours' tags, or return ``None``.
 
@@ -83,14 +85,18 @@ def load_character_behaviour(
     utterances
         The character's mouth, expressions and clips, for an ``<Utterances>`` layer in the
         file (``None``: a layer without a mouth).
+    read
+        Receives the path of every clip file the behaviour's ``src=`` loads (for
+        ``session.json``'s file list); ``None``: not noted.
     """
     if behaviour is None:
         return None
+    loaders = behaviour_loaders(character) if read is None else RecordingLoaders(character, read)
     try:
         return load_behaviour(
             behaviour,
             seed,
-            loaders=behaviour_loaders(character),
+            loaders=loaders,
             tags=behaviour_tags(decisions, utterances),
         )
     except (WozError, OSError, ValueError) as exc:

@@ -8,8 +8,10 @@ product of the rest-relative rotations down its chain, so the eyes' look directi
 
 (the character, its head and its eyes face +Z at rest).  The heading is the rotation about +Y
 of the root's forward vector, ``atan2(f_x, f_z)`` in degrees, and ``facing`` is ``(sin h, 0,
-cos h)``.  :class:`CharacterStateSampler` emits one event per period (default 0.1 s, i.e.
-10 Hz) of session time, however fast the frame loop runs.
+cos h)``.  :class:`StateTicks` says which exact ticks of the session clock (``t = k / 10`` s)
+fall due by a frame, so the owner samples the motion tree at each tick's own time (the desk's
+frame loop and ``woz-app simulate`` do); :class:`CharacterStateSampler` is the older rule, one
+event per period at whatever time a frame was drawn.
 """
 
 from __future__ import annotations
@@ -25,11 +27,16 @@ from woz_app.session import Event, Source
 
 __all__ = [
     "GAZE_CHAIN",
+    "STATE_HZ",
     "CharacterStateSampler",
+    "StateTicks",
     "character_state",
     "gaze_direction",
     "heading_deg",
 ]
+
+STATE_HZ: Final = 10.0
+"""``character_state`` ticks per second of session time (DESIGN §7: at least 10 Hz)."""
 
 GAZE_CHAIN: Final = ("hips", "spine", "chest", "upperChest", "neck", "head")
 """Joints from the hips to the head, parent first."""
@@ -118,3 +125,66 @@ class CharacterStateSampler:
             if self._next_t <= t:  # rounding put t on the far side of the grid point
                 self._next_t += self.period_s
         return character_state(t, pose)
+
+
+class StateTicks:
+    """The exact ``character_state`` ticks ``t = k / hz`` of a session clock that fall due.
+
+    The session clock's time is the owner's clock (the frame loop's) minus ``origin``, the
+    owner's time at session time 0.  :meth:`due` returns every tick in ``(last tick returned,
+    s]`` for the frame at owner time ``t`` (``s = t - origin``), each with the owner time to
+    sample the motion tree at, so the logged state is the tree's at the tick itself, not at
+    whatever time a frame happened to be drawn.  After a stall every tick missed is returned
+    (sampled in order, each at its own time).
+
+    Parameters
+    ----------
+    hz
+        Ticks per second (default :data:`STATE_HZ`); session times are ``k / hz`` exactly.
+
+    Raises
+    ------
+    ValueError
+        ``hz`` not a positive finite number.
+    """
+
+    def __init__(self, hz: float = STATE_HZ) -> None:
+        if not (math.isfinite(hz) and hz > 0):
+            raise ValueError(f"hz must be a positive number, got {hz}")
+        self.hz = float(hz)
+        self.origin: float | None = None
+        """The owner's time at session time 0; ``None``: no session (nothing is due)."""
+        self._next = 0
+
+    def start(self, origin: float) -> None:
+        """Start a session at owner time ``origin``; tick 0 (session time 0) comes first."""
+        if not math.isfinite(origin):
+            raise ValueError(f"origin must be finite, got {origin}")
+        self.origin = float(origin)
+        self._next = 0
+
+    def stop(self) -> None:
+        """End the session: nothing is due until the next :meth:`start`."""
+        self.origin = None
+
+    @property
+    def running(self) -> bool:
+        """Whether a session runs (between :meth:`start` and :meth:`stop`)."""
+        return self.origin is not None
+
+    def due(self, t: float) -> list[tuple[float, float]]:
+        """Return ``[(session time k / hz, owner time to sample at), …]`` due by owner time ``t``.
+
+        Ticks come in order, each once; the owner time is ``origin + k / hz``, never later
+        than ``t`` (rounding cannot put a tick after its frame).  Empty without a session, or
+        for a ``t`` before the next tick (a clock that went back returns nothing).
+        """
+        origin = self.origin
+        if origin is None or not math.isfinite(t):
+            return []
+        out: list[tuple[float, float]] = []
+        session_t = t - origin
+        while (tick := self._next / self.hz) <= session_t + 1e-12:
+            out.append((tick, min(origin + tick, t)))
+            self._next += 1
+        return out

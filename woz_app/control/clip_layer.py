@@ -109,6 +109,9 @@ class ClipLayer(Motion):
         self._offset_p: FloatArray = np.zeros(3)
         self._offset_q: FloatArray = quat.identity(1)[0]
         self._offset = False
+        self.sample_time: float | None = None
+        """The time of the sample in progress or the last one (``None`` before any): when a
+        one-shot clip's end listeners are called, the time it ended."""
 
     # ------------------------------------------------------------------ Motion
     @property
@@ -127,6 +130,7 @@ class ClipLayer(Motion):
         self._fade.active = False
         self._pending.clear()
         self._last = None
+        self.sample_time = None
         self._offset = False
         self._offset_p = np.zeros(3)
         self._offset_q = quat.identity(1)[0]
@@ -135,6 +139,7 @@ class ClipLayer(Motion):
         """Return the layered pose at ``t`` seconds (performs due requests and clip ends)."""
         if self._last is not None and t < self._last[0]:
             t = self._last[0]
+        self.sample_time = t
         base = self._carried(self.base.sample(t))
         for request in self._pending:
             if request.kind == "play" and request.clip is not None:

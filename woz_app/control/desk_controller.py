@@ -22,7 +22,7 @@ from datetime import datetime
 from enum import StrEnum
 from pathlib import Path
 
-from woz_app.control.character_state import CharacterStateSampler
+from woz_app.control.character_state import character_state
 from woz_app.control.errors import DeskInputError, DeskStateError
 from woz_app.motion import Pose
 from woz_app.session import (
@@ -41,6 +41,7 @@ from woz_app.session import (
     sanitise_participant,
     warning,
 )
+from woz_app.session.metadata import read_files
 
 __all__ = ["DeskConfig", "DeskController", "DeskMessage", "DeskState", "Level", "SessionForm"]
 
@@ -107,7 +108,11 @@ class DeskConfig:
     character, utterances, behaviour
         Files in use (hashed into ``session.json``), or ``None``.
     seed
-        Behaviour seed, or ``None``.
+        The behaviour seed actually used (the file's or the one drawn), or ``None``.
+    files
+        ``(role, path)`` of every file the desk read (see
+        :mod:`woz_app.control.session_files`), hashed into ``session.json``'s ``files`` at
+        each session start.
     """
 
     sessions_dir: Path
@@ -117,6 +122,7 @@ class DeskConfig:
     utterances: Path | None = None
     behaviour: Path | None = None
     seed: int | None = None
+    files: tuple[tuple[str, Path], ...] = ()
 
 
 Listener = Callable[[DeskMessage], None]
@@ -148,7 +154,6 @@ class DeskController:
         self.messages: deque[DeskMessage] = deque(maxlen=self.MAX_MESSAGES)
         self._listeners: list[Listener] = []
         self._state_listeners: list[Callable[[DeskState], None]] = []
-        self._state_sampler = CharacterStateSampler()
 
     # ------------------------------------------------------------------ observation
     def add_listener(self, listener: Listener) -> None:
@@ -220,11 +225,11 @@ class DeskController:
             utterances=_ref(cfg.utterances),
             behaviour=_ref(cfg.behaviour),
             seed=cfg.seed,
+            files=read_files(cfg.files),
         )
         session = Session.open(cfg.sessions_dir, metadata, self._clock, self._wall_clock())
         self._session = session
         self._writer_failure_reported = None
-        self._state_sampler.reset()
         self._emit(DeskMessage(Level.INFO, f"Session started: {session.folder}", "session", 0.0))
         self._emit_state()
         return session
@@ -339,14 +344,18 @@ class DeskController:
         self._emit(message)
         return message
 
-    def on_frame(self, pose: Pose) -> None:
-        """Take the frame's pose: logs ``character_state`` at 10 Hz while a session runs."""
+    def log_character_state(self, t: float, pose: Pose) -> Event | None:
+        """Log ``character_state`` of ``pose`` at session time ``t`` if a session runs.
+
+        The frame loop calls it at the exact ticks ``t = k / 10`` s with the pose sampled at
+        each tick (:class:`~woz_app.control.character_state.StateTicks`).
+        """
         session = self._session
         if session is None:
-            return
-        event = self._state_sampler.sample(session.now(), pose)
-        if event is not None:
-            self._log(session, event)
+            return None
+        event = character_state(t, pose)
+        self._log(session, event)
+        return event
 
     def poll(self) -> None:
         """Check the running session's log writer once per frame; report each new failure once.

@@ -14,7 +14,9 @@ fixed frames (default 90 Hz) on a :class:`~woz_app.session.ManualClock`.  Each f
                              simulated microphone reading (speaking inside a ``speaking``
                              interval: −25 dBFS, else the −60 dBFS noise floor)
     controller.tick(t), living.tick(t), pose = motion.sample(t), living.after_sample(t, pose)
-    character_state          every ``rate / 10`` frames: at exact ticks t = k/10 s
+    character_state          at exact ticks t = k/10 s (:class:`~.character_state.StateTicks`;
+                             with the rate a multiple of 10 Hz each tick is a frame's time,
+                             logged as ``k / 10`` exactly)
 
 The session folder is the one a live session writes: ``session.json``, ``events.jsonl``,
 ``tracker.tsv`` and ``mic.tsv``; the desk clock and the session clock are the same clock
@@ -41,13 +43,14 @@ from woz_app.behaviour.utterance_tag import UtteranceSetup, find_utterance_layer
 from woz_app.character.model import Character
 from woz_app.control.audio_port import AudioPort
 from woz_app.control.character_motion import behaviour_loaders
-from woz_app.control.character_state import character_state
+from woz_app.control.character_state import StateTicks, character_state
 from woz_app.control.clip_layer import ClipLayer
 from woz_app.control.idle import idle_motion
 from woz_app.control.input_samples import MicReading, TrackerSample
 from woz_app.control.living_character import LivingCharacter, ShiftDetector
 from woz_app.control.posture_shift import PostureShiftDetector
 from woz_app.control.scenario import Intervals, ParticipantPath, Scenario, check_scenario
+from woz_app.control.session_files import RecordingLoaders
 from woz_app.control.utterance_controller import UtteranceController
 from woz_app.control.utterance_cue import UtteranceCue
 from woz_app.errors import WozError
@@ -79,6 +82,8 @@ RATE_HZ: Final = 90.0
 """Frames per simulated second (the desk's frame rate)."""
 STATE_HZ: Final = 10.0
 """``character_state`` events per simulated second."""
+TICK_AT_FRAME_S: Final = 1e-9
+"""A tick this close before a frame is logged from the frame's pose (s)."""
 SPEAKING_DB: Final = -25.0
 """The simulated microphone's level while the participant speaks (dBFS)."""
 NOISE_FLOOR_DB: Final = -60.0
@@ -114,19 +119,20 @@ def load_simulated_behaviour(
     decisions: DecisionLog,
     seed: int | None = None,
     tags: TagsFor = simulation_tags,
+    read: list[Path] | None = None,
 ) -> Behaviour:
     """Load the behaviour file ``path`` as the desk runs it, with the automatic tags.
 
-    Clips are fitted to ``character``'s skeleton; ``seed`` overrides the file's.
+    Clips are fitted to ``character``'s skeleton; ``seed`` overrides the file's.  ``read``
+    receives the path of every clip file its ``src=`` loads.
 
     Raises
     ------
     BehaviourError
         The file is invalid (the message names the file and line).
     """
-    return load_behaviour(
-        path, seed, loaders=behaviour_loaders(character), tags=tuple(tags(decisions))
-    )
+    loaders = behaviour_loaders(character) if read is None else RecordingLoaders(character, read)
+    return load_behaviour(path, seed, loaders=loaders, tags=tuple(tags(decisions)))
 
 
 class AudioSteps(Protocol):
@@ -354,6 +360,9 @@ class Simulation:
         params, utterances = scenario.parameters, scenario.utterances
         next_param = next_utterance = 0
         next_second = 1
+        ticks = StateTicks(STATE_HZ)
+        ticks.start(0.0)
+
         for k in range(frames + 1):
             t = k / self.rate_hz
             if audio is not None:
@@ -380,13 +389,19 @@ class Simulation:
             speaking = self._speaking.contains(t)
             level = SPEAKING_DB if speaking else NOISE_FLOOR_DB
             living.add_mic_readings([MicReading(t, level, speaking, speaking, NOISE_FLOOR_DB)])
+            at_frame: list[float] = []
+            for tick_t, tau in ticks.due(t):  # a tick is a frame's time (to rounding)
+                if tau < t - TICK_AT_FRAME_S:
+                    self._log_event(character_state(tick_t, self.motion.sample(tau)))
+                else:
+                    at_frame.append(tick_t)
             if controller is not None:
                 controller.tick(t)
             living.tick(t)
             pose = self.motion.sample(t)
             living.after_sample(t, pose)
-            if k % self._state_every == 0:
-                self._log_event(character_state(t, pose))
+            for tick_t in at_frame:
+                self._log_event(character_state(tick_t, pose))
             self.summary.frames = k + 1
             if progress is not None and t >= next_second:
                 progress(t)

@@ -2,7 +2,8 @@
 
 The panel holds no rules: it shows :class:`~woz_app.control.ClipPlayer`'s clip list and state
 and passes the operator's choice to it; the player layers the clip over the behaviour (the
-same Pose path the behaviours use) and logs a ``gesture`` event while a session runs.
+same Pose path the behaviours use) and logs a ``gesture`` event and ``clip_start`` /
+``clip_stop`` / ``clip_loop`` / ``clip_end`` events while a session runs.
 Double-clicking a clip (or Enter on it) plays it.
 """
 

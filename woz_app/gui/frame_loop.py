@@ -4,8 +4,16 @@ Each tick reads the clock once, runs the tick hooks with that time (the utteranc
 takes the audio engine's news there, and the living character its inputs, before the motion
 is sampled), samples the motion, runs the pose hooks (the living character logs its
 behaviours' decisions), hands
-the pose to every view and to the controller (which logs ``character_state`` at 10 Hz during
-a session) and lets the controller check the session log.  An exception inside a tick is
+the pose to every view and lets the controller check the session log.
+
+``character_state`` (DESIGN §7) is logged at the exact ticks ``k / 10`` s of the session clock,
+not at the frames' times: before a frame at ``t`` every tick due by ``t``
+(:class:`~woz_app.control.character_state.StateTicks`) that lies before ``t`` is a sub-frame
+of its own — the tick hooks at the tick's time, the motion sampled there, the pose hooks —
+whose pose is logged (the views only get the frame's); a tick at the frame's own time is
+logged from the frame's pose.  Every time the tree is sampled at is non-decreasing (its
+stateful nodes, the clip layer among them, only go forward), so the session's origin on the
+animation clock is never before the last frame.  An exception inside a tick is
 caught at the tick boundary, reported (once per distinct message, so a persistent fault does
 not flood the log) and the loop goes on with the next tick.
 """
@@ -18,11 +26,15 @@ from collections.abc import Callable
 
 from PySide6.QtCore import QObject, Qt, QTimer, Signal
 
-from woz_app.control import DeskController, Level
+from woz_app.control import DeskController, DeskState, Level
+from woz_app.control.character_state import StateTicks
 from woz_app.gui.gl_view import CharacterView
 from woz_app.motion import Motion, Pose
 
-__all__ = ["FrameLoop"]
+__all__ = ["TICK_AT_FRAME_S", "FrameLoop"]
+
+TICK_AT_FRAME_S = 1e-9
+"""A ``character_state`` tick this close before a frame is logged from the frame's pose (s)."""
 
 _log = logging.getLogger(__name__)
 
@@ -73,6 +85,21 @@ class FrameLoop(QObject):
         """Called with the tick's time before the motion is sampled."""
         self.pose_hooks: list[Callable[[float, Pose], object]] = []
         """Called with the tick's time and pose after the motion is sampled."""
+        self.state_ticks = StateTicks()
+        """The session's ``character_state`` ticks (started and stopped with the session)."""
+        self._last_t: float | None = None
+        controller.add_state_listener(self._on_session)
+
+    def _on_session(self, state: DeskState) -> None:
+        """Start the ``character_state`` ticks at the session's start, stop them at its end."""
+        session = self._controller.session
+        if state is DeskState.RUNNING and session is not None:
+            origin = self._now() - session.now()
+            if self._last_t is not None:
+                origin = max(origin, self._last_t)
+            self.state_ticks.start(origin)
+        else:
+            self.state_ticks.stop()
 
     def start(self) -> None:
         """Start ticking."""
@@ -101,18 +128,26 @@ class FrameLoop(QObject):
         """One frame: clock → motion → views; faults are reported, never raised."""
         try:
             t = self._now()
+            at_frame: list[float] = []
+            for tick_t, tau in self.state_ticks.due(t):
+                if tau < t - TICK_AT_FRAME_S:
+                    self._controller.log_character_state(tick_t, self._sub_frame(tau))
+                else:
+                    at_frame.append(tick_t)
             start = time.perf_counter()
             for hook in self.tick_hooks:
                 hook(t)
             self.hooks_ms = (time.perf_counter() - start) * 1e3
             start = time.perf_counter()
             pose = self.motion.sample(t)
+            self._last_t = t
             self.sample_ms = (time.perf_counter() - start) * 1e3
             for pose_hook in self.pose_hooks:
                 pose_hook(t, pose)
             for view in self.views:
                 view.set_pose(pose, self.sample_ms)
-            self._controller.on_frame(pose)
+            for tick_t in at_frame:
+                self._controller.log_character_state(tick_t, pose)
             self._controller.poll()
         except Exception as exc:  # the frame-tick boundary (house style rule 15)
             message = f"The frame loop failed: {type(exc).__name__}: {exc}"
@@ -124,3 +159,13 @@ class FrameLoop(QObject):
         self._last_error = None
         self.ticks += 1
         self.ticked.emit(t)
+
+    def _sub_frame(self, t: float) -> Pose:
+        """Run the hooks and sample the motion at ``t`` (a tick between frames); no views."""
+        for hook in self.tick_hooks:
+            hook(t)
+        pose = self.motion.sample(t)
+        self._last_t = t
+        for pose_hook in self.pose_hooks:
+            pose_hook(t, pose)
+        return pose

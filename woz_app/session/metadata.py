@@ -2,8 +2,11 @@
 
 :class:`SessionMetadata` holds what the desk knows when a session starts; files named in it
 (character, utterance library, behaviour) are recorded with the SHA-256 of their content so an
-analysis can tell exactly which version ran.  :func:`write_session_json` writes atomically
-(temporary file, then rename), so the file is always complete.
+analysis can tell exactly which version ran.  Its ``files`` list names every single file the
+session read (model, character file, clips, behaviour and its clips, utterance audio and
+tracks, scenario), wherever it lives, each ``{"path", "sha256", "role"}``
+(:func:`read_files` hashes them when the session starts).  :func:`write_session_json` writes
+atomically (temporary file, then rename), so the file is always complete.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
@@ -25,8 +28,10 @@ from woz_app.session.events import JsonValue
 __all__ = [
     "SESSION_FORMAT_VERSION",
     "FileRef",
+    "ReadFile",
     "SessionMetadata",
     "file_sha256",
+    "read_files",
     "read_session_json",
     "write_session_json",
 ]
@@ -84,6 +89,64 @@ class FileRef:
 
 
 @dataclass(frozen=True, slots=True)
+class ReadFile:
+    """One file a session read: path, content hash and what it was for.
+
+    Attributes
+    ----------
+    path
+        Absolute path.
+    sha256
+        Hex SHA-256 of the content.
+    role
+        What it was (``model``, ``clip``, ``behaviour``, ``utterance_audio`` …; see
+        :mod:`woz_app.control.session_files`).
+    """
+
+    path: str
+    sha256: str
+    role: str
+
+    @classmethod
+    def of(cls, path: Path, role: str) -> ReadFile:
+        """Hash ``path`` now and return the entry.
+
+        Raises
+        ------
+        SessionFileError
+            If the file cannot be read.
+        """
+        return cls(path=str(path), sha256=file_sha256(path), role=role)
+
+    def to_json(self) -> dict[str, JsonValue]:
+        """Return ``{"path": …, "sha256": …, "role": …}``."""
+        return {"path": self.path, "sha256": self.sha256, "role": self.role}
+
+
+def read_files(entries: Iterable[tuple[str, Path]]) -> tuple[ReadFile, ...]:
+    """Hash ``(role, path)`` entries now; a file listed twice is kept once (its first role).
+
+    Paths are made absolute; a path that is not a regular file (gone since it was read, a
+    folder) is left out.
+
+    Raises
+    ------
+    SessionFileError
+        If a file exists but cannot be read.
+    """
+    out: list[ReadFile] = []
+    seen: set[Path] = set()
+    for role, path in entries:
+        full = Path(path).absolute()
+        key = full.resolve()
+        if key in seen or not full.is_file():
+            continue
+        seen.add(key)
+        out.append(ReadFile.of(full, role))
+    return tuple(out)
+
+
+@dataclass(frozen=True, slots=True)
 class SessionMetadata:
     """The contents of ``session.json``.
 
@@ -101,6 +164,9 @@ class SessionMetadata:
         Files used, with content hashes; ``None`` when not used.
     seed
         Seed of the behaviours' random generators, when set.
+    files
+        Every file the session read (written as ``files``: a list of ``{"path", "sha256",
+        "role"}``).
     extra
         Further JSON fields (devices, parameters …).
     """
@@ -116,6 +182,7 @@ class SessionMetadata:
     behaviour: FileRef | None = None
     seed: int | None = None
     extra: Mapping[str, JsonValue] = field(default_factory=dict)
+    files: tuple[ReadFile, ...] = ()
 
     def to_json(
         self,
@@ -151,6 +218,7 @@ class SessionMetadata:
             "utterances": ref(self.utterances),
             "behaviour": ref(self.behaviour),
             "seed": self.seed,
+            "files": [f.to_json() for f in self.files],
             "clock_epoch": None if epoch is None else epoch.wall_time_s,
             "clock": "monotonic seconds since session start (time.perf_counter_ns)",
         }
