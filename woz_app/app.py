@@ -104,6 +104,9 @@ class DeskOptions:
         default input when there is one.
     record_mic
         Record the microphone to ``mic.wav`` in each session.
+    lsl
+        Publish each session's events and states on Lab Streaming Layer
+        (:mod:`woz_app.devices.lsl_outlet`), for LabRecorder.
     """
 
     character: Path | None = None
@@ -120,6 +123,7 @@ class DeskOptions:
     calibration: Path | None = None
     microphone: str | None = None
     record_mic: bool = False
+    lsl: bool = True
 
 
 @dataclass(slots=True)
@@ -446,6 +450,12 @@ def build_desk(
     )
     loop.tick_hooks.append(living.tick)
     loop.pose_hooks.append(living.after_sample)
+    if options.lsl:
+        from woz_app.devices.lsl_outlet import publish_sessions
+
+        controller.add_state_listener(
+            publish_sessions(controller, lambda: living.runtime.participant_position)
+        )
     panel = build_utterance_panel(utterances, animation_clock.now, DeskWindow.DESK_KEYS)
     reserved = {**DeskWindow.DESK_KEYS, **utterance_keys(panel)}
     docks = build_living_docks(living, animation_clock.now, reserved)

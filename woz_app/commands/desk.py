@@ -95,6 +95,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="record the microphone to mic.wav in each session",
     )
+    parser.add_argument(
+        "--no-lsl",
+        dest="lsl",
+        action="store_false",
+        help="do not publish the sessions' events and states on Lab Streaming Layer",
+    )
     parser.add_argument("--seed", type=int, default=None, help="seed for the behaviours")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
 
@@ -132,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
             calibration=args.calibration,
             microphone=args.microphone,
             record_mic=args.record_mic,
+            lsl=args.lsl,
         )
     )
 

@@ -28,6 +28,7 @@ milliseconds of events (see :mod:`woz_app.session.writer`).
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 from typing import Literal
@@ -77,6 +78,8 @@ class Session:
         self._closed = False
         self._end_t: float | None = None
         self._failure_recorded = False
+        self._listeners: list[Callable[[Event], None]] = []
+        self._closing_hooks: list[Callable[[float], None]] = []
 
     @classmethod
     def open(
@@ -170,6 +173,31 @@ class Session:
         self._writer.write(event)
         if not self._failure_recorded and self._writer.failure is not None:
             self._record_failure()
+        self._tell(event)
+
+    def add_listener(self, listener: Callable[[Event], None]) -> None:
+        """Call ``listener(event)`` after each event is accepted, ``session_end`` included.
+
+        A listener (an LSL outlet, a monitor) runs on the logging thread after the event is
+        queued for the file, so it can never lose one; an exception it raises is logged and
+        the listener is dropped.
+        """
+        self._listeners.append(listener)
+
+    def add_closing_hook(self, hook: Callable[[float], None]) -> None:
+        """Call ``hook(end_t)`` when :meth:`close` begins, before ``session_end``.
+
+        The hook may still :meth:`log` events (a clock offset measured at the end).
+        """
+        self._closing_hooks.append(hook)
+
+    def _tell(self, event: Event) -> None:
+        for listener in list(self._listeners):
+            try:
+                listener(event)
+            except Exception as exc:  # a listener is an extra; the log itself carries on
+                _log.error("session listener %r failed and was removed: %s", listener, exc)
+                self._listeners.remove(listener)
 
     @property
     def failure(self) -> str | None:
@@ -228,10 +256,18 @@ class Session:
             return
         end_t = self._clock.now() if t is None else t
         first_error: Exception | None = None
+        for hook in self._closing_hooks:
+            try:
+                hook(end_t)
+            except Exception as exc:  # finish the files whatever happened, then report
+                first_error = first_error or exc
+        end = session_end(end_t, reason)
         try:
-            self._writer.write(session_end(end_t, reason))
+            self._writer.write(end)
         except Exception as exc:  # finish the files whatever happened, then report
-            first_error = exc
+            first_error = first_error or exc
+        else:
+            self._tell(end)
         self._closed = True
         self._end_t = end_t
         try:
