@@ -22,6 +22,34 @@ settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
 
+
+def _cache_bytecode_outside_the_tree() -> None:
+    """Under ``PYTHONDONTWRITEBYTECODE``, cache bytecode in a folder of its own instead.
+
+    With the variable set and no ``.pyc`` files in the environment (``uv sync`` writes none),
+    every Python process the suite starts (``woz-app`` commands of the docs, the hostile-input
+    children, the CLI tests) compiled numpy, scipy, pyrender and woz_app from source again:
+    about 3.5 s of CPU each (``woz-app check characters/ada``: 7.4 s → 3.7 s).  Writing the
+    bytecode under ``PYTHONPYCACHEPREFIX`` (a temporary folder, unless one is set) keeps the
+    tree and the environment as clean as the variable asks, and this process and its
+    children share the cache.
+    """
+    import sys
+    import tempfile
+
+    if not os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        return
+    prefix = os.environ.get("PYTHONPYCACHEPREFIX") or str(
+        Path(tempfile.gettempdir()) / f"woz-app-tests-pycache-{os.getuid()}"
+    )
+    os.environ["PYTHONPYCACHEPREFIX"] = prefix
+    del os.environ["PYTHONDONTWRITEBYTECODE"]
+    sys.pycache_prefix = prefix
+    sys.dont_write_bytecode = False
+
+
+_cache_bytecode_outside_the_tree()
+
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 os.environ.setdefault("QT_XCB_GL_INTEGRATION", "xcb_egl")
 

@@ -1,7 +1,10 @@
 """GUI test setup: EGL for Qt and PyOpenGL and the GL surface format, before the QApplication.
 
 pytest-qt creates the ``QApplication`` lazily (the ``qapp`` fixture); the default surface
-format must be installed before that, so it is done when this conftest is imported.
+format must be installed before that, so it is done when this conftest is imported.  Once the
+application exists, :func:`qapp` chooses multisampling as the desk does
+(:func:`woz_app.app.prepare_qt`): 4× with hardware OpenGL, off under software GL, where it
+costs about half of every frame (Mesa llvmpipe shades each sample on the CPU).
 """
 
 from __future__ import annotations
@@ -20,6 +23,21 @@ from woz_app.gui.surface import install_default_surface_format  # noqa: E402
 install_default_surface_format()
 
 WHEN = datetime(2026, 12, 13, 15, 0, 0)
+
+
+@pytest.fixture(scope="session")
+def qapp(qapp):
+    """pytest-qt's ``QApplication``, with the views' multisampling chosen as the desk does.
+
+    ``build_desk`` returns an existing ``QApplication`` as it is, so without this the GUI
+    tests drew every frame with 4× multisampling under llvmpipe, which the desk itself never
+    does there (``prepare_qt`` probes the renderer and turns it off).
+    """
+    from woz_app.gui.surface import is_software_renderer, probe_gl_renderer
+
+    if is_software_renderer(probe_gl_renderer()):
+        install_default_surface_format(0)
+    return qapp
 
 
 def qimage_array(image) -> np.ndarray:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from PySide6.QtCore import Qt
 
+from tests.gui.frames import FRAME_S, advance_frames
 from woz_app.character.pose_stages import StagedMotion
 from woz_app.control import DeskState
 from woz_app.render.framing import Framing
@@ -28,11 +29,8 @@ def _angle_deg(a, b) -> float:
 
 
 def _advance(qtbot, desk, clock, seconds: float, step: float = 0.05) -> None:
-    """Move animation time forward in frame-sized steps, letting the loop tick each step."""
-    for _ in range(max(1, round(seconds / step))):
-        clock.advance(step)
-        ticks = desk.loop.ticks
-        qtbot.waitUntil(lambda t=ticks: desk.loop.ticks > t, timeout=10_000)
+    """Move animation time on in frame-sized steps: one loop tick and one paint each."""
+    advance_frames(desk, clock, seconds, step)
 
 
 def _drawn_vs_behaviour(desk, clock, joint: str) -> float:
@@ -66,20 +64,20 @@ def test_play_changes_the_drawn_pose_stop_returns_and_the_gesture_is_logged(manu
     qtbot.mouseClick(session.start_button, Qt.MouseButton.LeftButton)
     assert desk.controller.state is DeskState.RUNNING
 
-    _advance(qtbot, desk, clock, 0.2)
+    _advance(qtbot, desk, clock, 0.2, step=FRAME_S)
     assert _drawn_vs_behaviour(desk, clock, "rightLowerArm") < 1e-6  # the behaviour alone
     panel.select("wave")
     assert panel.play_button.isEnabled()
     qtbot.mouseClick(panel.play_button, Qt.MouseButton.LeftButton)
     assert panel.stop_button.isEnabled() and panel.state_label.text() == "Playing wave"
-    _advance(qtbot, desk, clock, WAVE_PEAK_S)
+    _advance(qtbot, desk, clock, WAVE_PEAK_S, step=FRAME_S)
     assert _drawn_vs_behaviour(desk, clock, "rightLowerArm") > 45.0
     # the behaviour still owns the head; its gaze reads the character's root and heading,
     # fed after each frame from the frame's pose, so a second sample differs by rounding
     assert _drawn_vs_behaviour(desk, clock, "head") < 1e-3
 
     qtbot.mouseClick(panel.stop_button, Qt.MouseButton.LeftButton)
-    _advance(qtbot, desk, clock, 0.6)
+    _advance(qtbot, desk, clock, 0.6, step=FRAME_S)
     assert _drawn_vs_behaviour(desk, clock, "rightLowerArm") < 1e-6
     assert not panel.stop_button.isEnabled() and panel.state_label.text() == "Behaviour only"
 
@@ -103,21 +101,21 @@ def test_a_one_shot_clip_ends_by_itself_and_loop_keeps_it_going(manual_desk, qtb
     panel.select("wave")
     panel.clip_list.itemActivated.emit(panel.clip_list.currentItem())  # double-click / Enter
     assert desk.clip_player.playing == "wave"
-    _advance(qtbot, desk, clock, wave.duration_s + 0.5)
+    _advance(qtbot, desk, clock, wave.duration_s + 0.5, step=FRAME_S)
     assert desk.clip_player.playing is None
     assert panel.state_label.text() == "Behaviour only" and not panel.stop_button.isEnabled()
 
     panel.loop_box.click()
     assert panel.loop_box.isChecked() and desk.clip_player.loop
     qtbot.mouseClick(panel.play_button, Qt.MouseButton.LeftButton)
-    _advance(qtbot, desk, clock, 2 * wave.duration_s + WAVE_PEAK_S)
+    _advance(qtbot, desk, clock, 2 * wave.duration_s + WAVE_PEAK_S, step=FRAME_S)
     assert desk.clip_player.playing == "wave"
     assert panel.state_label.text() == "Playing wave (loop)"
     assert _drawn_vs_behaviour(desk, clock, "rightLowerArm") > 45.0  # third cycle, mid-wave
 
     panel.loop_box.click()  # loop off: ends this cycle
     assert not desk.clip_player.loop
-    _advance(qtbot, desk, clock, wave.duration_s + 0.5)
+    _advance(qtbot, desk, clock, wave.duration_s + 0.5, step=FRAME_S)
     assert desk.clip_player.playing is None
 
 

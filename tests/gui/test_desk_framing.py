@@ -20,6 +20,7 @@ from PySide6.QtGui import QMouseEvent
 from PySide6.QtWidgets import QApplication
 
 from tests.character.scaled_models import root_scaled_copy
+from tests.gui.frames import FRAME_S, advance_frames
 from tests.render.quadruped import CLIP, write_quadruped_folder
 from woz_app.control import Level
 from woz_app.render.framing import FigureHeights, Framing
@@ -36,12 +37,8 @@ DESK_WINDOW_SIZE = (800, 600)
 
 
 def _advance(qtbot, desk, clock, seconds: float, step: float = 0.05) -> None:
-    """Move animation time on in frame-sized steps; let the loop tick and the views paint."""
-    for _ in range(max(1, round(seconds / step))):
-        clock.advance(step)
-        ticks = desk.loop.ticks
-        qtbot.waitUntil(lambda t=ticks: desk.loop.ticks > t, timeout=10_000)
-        QApplication.processEvents()
+    """Move animation time on in frame-sized steps: one loop tick and one paint each."""
+    advance_frames(desk, clock, seconds, step)
 
 
 def _walking_ada(tmp_path: Path) -> Path:
@@ -75,14 +72,14 @@ def test_the_framings_follow_a_walk_until_the_wizard_orbits(manual_desk, qtbot, 
     window = desk.window
     view = window.view
     assert view.following is Framing.CONVERSATION
-    _advance(qtbot, desk, clock, 0.3)
+    _advance(qtbot, desk, clock, 0.3, step=FRAME_S)
     start = view.camera
     window.open_participant_window(full_screen=False)
     participant = window.participant_window
     assert participant is not None and participant.view.following is Framing.CONVERSATION
     qtbot.waitExposed(participant)
     desk.clip_player.play("walk")
-    _advance(qtbot, desk, clock, 2.5)
+    _advance(qtbot, desk, clock, 2.5, step=FRAME_S)
     pose = view.pose
     assert pose is not None and pose.root_position[2] > 1.5  # she has walked on
     for v in (view, participant.view):
@@ -91,7 +88,7 @@ def test_the_framings_follow_a_walk_until_the_wizard_orbits(manual_desk, qtbot, 
     _drag(view, 40, 0)  # the wizard takes the desk camera
     assert view.following is None
     placed = view.camera
-    _advance(qtbot, desk, clock, 0.8)
+    _advance(qtbot, desk, clock, 0.8, step=FRAME_S)
     assert view.camera == placed
     assert participant.view.following is Framing.CONVERSATION
     window.set_framing(Framing.FULL)  # choosing a framing follows again
@@ -142,7 +139,9 @@ def test_a_quadruped_desk_says_which_behaviours_are_off(manual_desk, qtbot, dog_
 def test_ada_has_every_behaviour_and_no_size_warning(manual_desk):
     desk, _ = manual_desk()
     texts = [m.text for m in desk.controller.messages]
-    assert not [t for t in texts if " is off" in t or "implausibly sized" in t]
+    # behaviours name what is off with a colon ("Gaze is off: ..."); the render message under
+    # software GL says "multisampling is off." and is no behaviour
+    assert not [t for t in texts if " is off:" in t or "implausibly sized" in t]
 
 
 def test_a_6m_character_gets_the_size_warning(manual_desk, tmp_path):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from tests.gui.frames import FRAME_S, advance_frames
 from woz_app.control import SessionForm
 from woz_app.session import read_events
 
@@ -25,10 +26,8 @@ def living_desk(manual_desk):
 
 
 def _advance(qtbot, desk, clock, seconds: float, step: float = 0.05) -> None:
-    for _ in range(max(1, round(seconds / step))):
-        clock.advance(step)
-        ticks = desk.loop.ticks
-        qtbot.waitUntil(lambda t=ticks: desk.loop.ticks > t, timeout=10_000)
+    """Move animation time on in frame-sized steps: one loop tick and one paint each."""
+    advance_frames(desk, clock, seconds, step)
 
 
 def _events(folder):
@@ -62,10 +61,10 @@ def test_dragging_the_participant_close_makes_the_character_step_back(living_des
     folder = desk.controller.start_session(SessionForm(participant="P01")).folder
     floor = desk.window.docks["Floor"]
     floor.view._on_drag(0.0, 1.2)  # what a mouse drag calls
-    _advance(qtbot, desk, clock, 1.0)
+    _advance(qtbot, desk, clock, 1.0, step=FRAME_S)
     assert desk.living.runtime.participant_present
     floor.view._on_drag(0.0, 0.55)  # steps in far too close
-    _advance(qtbot, desk, clock, 6.0)
+    _advance(qtbot, desk, clock, 6.0, step=FRAME_S)
     desk.controller.stop_session()
     steps = [e for e in _events(folder) if e.type == "proxemic_step"]
     assert steps and steps[0].fields["direction"] == "back"

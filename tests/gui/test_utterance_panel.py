@@ -16,6 +16,7 @@ from PySide6.QtWidgets import QApplication
 
 from tests.behaviour.library_files import write_library, write_track, write_wav
 from tests.gui.conftest import WHEN, close_desks
+from tests.gui.frames import tick_and_paint
 from woz_app.audio import AudioEngine, NullBackend
 from woz_app.control import DeskState
 from woz_app.lipsync import TrackPhone, TrackWord
@@ -90,8 +91,7 @@ class Rig:
                 self.backend.step()
                 self.clock.advance(STEP)
                 self.session_clock.advance(STEP)
-            ticks = self.desk.loop.ticks
-            self.qtbot.waitUntil(lambda t=ticks: self.desk.loop.ticks > t, timeout=10_000)
+            tick_and_paint(self.desk)  # one tick and one paint at the frame's time
 
     def key(self, key, modifier=Qt.KeyboardModifier.NoModifier, widget=None) -> None:
         """A key press where the keyboard focus is (the desk window by default)."""
