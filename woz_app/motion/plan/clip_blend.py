@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from woz_app.motion.arrays import FloatArray, IndexArray
+from woz_app.motion.arrays import BoolArray, FloatArray, IndexArray
 from woz_app.motion.keyframes import Keyframes
 from woz_app.motion.plan.batch import Channels, PoseBatch, neutral_rotations
 from woz_app.motion.plan.keyframe_step import _POLY_SIN_MIN, KeyframesStep, _Group, _small_sin
@@ -121,6 +121,8 @@ class ClipBlendStep(Step):
         "batch",
         "column",
         "ends",
+        "fixed_many",
+        "fixed_one",
         "heavy",
         "j_idx",
         "k",
@@ -131,6 +133,7 @@ class ClipBlendStep(Step):
         "n_joints",
         "n_morphs",
         "n_tracks",
+        "signed",
         "small",
         "theta",
         "which",
@@ -172,6 +175,11 @@ class ClipBlendStep(Step):
                 self.column = norm[:, None, None]  # (k, 1, 1)
         else:
             self.column = norm[:, None]
+        self.fixed_one: list[bool] = []  # per segment, one character (merged tables)
+        self.fixed_many: BoolArray | None = None  # per segment, a batch
+        self.signed: FloatArray | None = None
+        if parts.rot is not None and self.k > 1:
+            self._sign_tables()
         self.morphs: FloatArray | None = None
         self.linear = False
         if parts.morph is not None:
@@ -193,6 +201,43 @@ class ClipBlendStep(Step):
                 wide[:, :, self.m_idx] = folded
                 folded = wide
             self.morphs = np.ascontiguousarray(folded)
+
+    def _sign_tables(self) -> None:
+        """Find the segments where each clip's sign against the heaviest cannot change.
+
+        On a segment, clip ``k`` and the heaviest clip ``h`` move along their arcs by at most
+        ``θₖ`` and ``θₕ`` (4D angles), so the angle ``φ`` between them stays within ``φ₀ ±
+        (θₖ + θₕ)`` of its value at the segment's start.  Where that interval lies clear of a
+        right angle for every clip and track, the sign of ``q_k · q_h`` (which flips a clip
+        into the heaviest's hemisphere) is fixed on the whole segment, so the signed weights
+        are a table row instead of a dot product and a ``copysign`` each frame.
+        """
+        assert self.theta is not None and self.ends is not None
+        k, h = self.k, self.heavy
+        if self.which is None:  # merged: (n, k·C) → (k, n, C)
+            n = self.theta.shape[0]
+            theta = self.theta.reshape(n, k, -1).transpose(1, 0, 2)
+            start = (self.ends[:, 0] * np.sin(self.theta)[:, None]).reshape(n, 4, k, -1)
+            start = start.transpose(2, 0, 1, 3)  # (k, n, 4, C)
+        else:  # every character has the same clip at each position
+            u = self.which[:, 0]
+            theta = self.theta[u]  # (k, n, C)
+            start = self.ends[u][:, :, 0] * np.sin(theta)[:, :, None]  # (k, n, 4, C)
+        dots = np.einsum("knxc,nxc->knc", start, start[h])
+        phi = np.arccos(np.clip(dots, -1.0, 1.0))
+        reach = theta + theta[h]
+        margin = 1e-6  # radians: far from where rounding could tip a dot product's sign
+        positive = phi + reach < 0.5 * np.pi - margin
+        negative = phi - reach > 0.5 * np.pi + margin
+        fixed = np.all(positive | negative, axis=(0, 2))  # (n,) segments
+        column = self.column.reshape(k, 1, 1)
+        signed = np.where(positive, column, -column)  # (k, n, C)
+        if self.which is None:
+            self.fixed_one = fixed.tolist()
+            self.signed = np.ascontiguousarray(signed.transpose(1, 0, 2))  # (n, k, C)
+        else:
+            self.fixed_many = fixed
+            self.signed = signed
 
     def channels(self, parts: _Parts, layout: ChannelLayout) -> Channels:
         """Return the channels of the blend: the clips' (they all define the same)."""
@@ -216,7 +261,11 @@ class ClipBlendStep(Step):
             q = np.einsum("axc,ac->xc", self.ends[i], w).reshape(4, self.k, -1)
             if self.k == 1:  # one clip: its slerp as it is
                 return self._place_one(q[:, 0].T[None]), self._morphs_one(i, s)
-            signed = np.copysign(self.column, np.einsum("xkc,xc->kc", q, q[:, self.heavy]))
+            if self.fixed_one and self.fixed_one[i]:
+                assert self.signed is not None
+                signed = self.signed[i]
+            else:
+                signed = np.copysign(self.column, np.einsum("xkc,xc->kc", q, q[:, self.heavy]))
             acc = np.einsum("xkc,kc->xc", q, signed)  # (4, C)
             unit = acc / np.sqrt(np.einsum("xc,xc->c", acc, acc))
             rot = self._place_one(unit.T[None])  # (1, C, 4) tracks
@@ -254,7 +303,11 @@ class ClipBlendStep(Step):
             )  # (k, B, 4, C)
             if self.k == 1:
                 return self._place_many(q[0].transpose(0, 2, 1)), self._morphs_many(idx, s)
-            signed = np.copysign(self.column, (q * q[self.heavy]).sum(axis=2))  # (k, B, C)
+            if self.fixed_many is not None and bool(self.fixed_many[idx].all()):
+                assert self.signed is not None
+                signed = self.signed[:, idx]
+            else:
+                signed = np.copysign(self.column, (q * q[self.heavy]).sum(axis=2))  # (k, B, C)
             acc = (q * signed[:, :, None]).sum(axis=0)  # (B, 4, C)
             unit = acc / np.sqrt((acc * acc).sum(axis=1))[:, None]
             rot = self._place_many(unit.transpose(0, 2, 1))  # (B, C, 4) tracks
