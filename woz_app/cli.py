@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "utterances": "build an utterance library: viseme tracks, and audio from text with --tts",
     "lipsync": "make a viseme track from speech audio",
     "simulate": "run the character headless from a scenario file into a session folder",
+    "replay": "re-run a simulated session from its folder; --check compares character_state",
     "export": "write a session folder as BIDS events and physio files, or as CSV tables",
     "report": "write a session folder as one static HTML page: timeline, plots and rates",
 }
