@@ -257,18 +257,20 @@ class ClipBlendStep(Step):
         if self.theta is not None:
             assert self.ends is not None
             # slerp weights sin((1-s)θ), sin(sθ) for every track, then the ends' weighted sum
+            # (the einsums write track-major (C, 4) rows, as a pose holds them)
             w = np.sin(np.multiply.outer((1.0 - s, s), self.theta[i]))  # (2, k·C)
-            q = np.einsum("axc,ac->xc", self.ends[i], w).reshape(4, self.k, -1)
+            q = np.einsum("axc,ac->cx", self.ends[i], w)  # (k·C, 4)
             if self.k == 1:  # one clip: its slerp as it is
-                return self._place_one(q[:, 0].T[None]), self._morphs_one(i, s)
+                return self._place_one(q[None]), self._morphs_one(i, s)
+            q = q.reshape(self.k, -1, 4)
             if self.fixed_one and self.fixed_one[i]:
                 assert self.signed is not None
                 signed = self.signed[i]
             else:
-                signed = np.copysign(self.column, np.einsum("xkc,xc->kc", q, q[:, self.heavy]))
-            acc = np.einsum("xkc,kc->xc", q, signed)  # (4, C)
-            unit = acc / np.sqrt(np.einsum("xc,xc->c", acc, acc))
-            rot = self._place_one(unit.T[None])  # (1, C, 4) tracks
+                signed = np.copysign(self.column, np.einsum("kcx,cx->kc", q, q[self.heavy]))
+            acc = np.einsum("kcx,kc->cx", q, signed)  # (C, 4)
+            unit = acc / np.sqrt(np.einsum("cx,cx->c", acc, acc))[:, None]
+            rot = self._place_one(unit[None])  # (1, C, 4) tracks
         else:
             rot = neutral_rotations(1, self.n_joints)
         return rot, self._morphs_one(i, s)
