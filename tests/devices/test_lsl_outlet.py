@@ -27,7 +27,7 @@ from woz_app.session.events import Event, Source
 def _inlet(source_id: str) -> Any:
     found = pylsl.resolve_byprop("source_id", source_id, 1, 10.0)
     assert found, f"no LSL stream {source_id} on loopback"
-    inlet = pylsl.StreamInlet(found[0], max_buflen=60)
+    inlet = pylsl.StreamInlet(found[0], max_buflen=60, recover=False)
     inlet.open_stream(10.0)
     return inlet
 

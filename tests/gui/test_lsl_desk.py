@@ -35,7 +35,7 @@ def test_a_desk_session_arrives_on_lsl_with_its_session_times(manual_desk):
     folder = desk.controller.start_session(SessionForm(participant="P15")).folder
     found = pylsl.resolve_byprop("source_id", f"woz-app:{folder.name}:markers", 1, 10.0)
     assert found, "the desk published no marker stream"
-    inlet = pylsl.StreamInlet(found[0], max_buflen=60)
+    inlet = pylsl.StreamInlet(found[0], max_buflen=60, recover=False)  # never block on a loss
     inlet.open_stream(10.0)
     _frames(desk, clock, 0.3)
     desk.controller.add_marker("greeting starts")
@@ -46,10 +46,15 @@ def test_a_desk_session_arrives_on_lsl_with_its_session_times(manual_desk):
     stamps: list[float] = []
     deadline = time.monotonic() + 10.0
     while time.monotonic() < deadline and not any(r["type"] == "session_end" for r in received):
-        chunk, ts = inlet.pull_chunk(timeout=0.2)
+        chunk, ts = inlet.pull_chunk(timeout=0.2)  # the stream stays up after the session
         received += [json.loads(s[0]) for s in chunk]
         stamps += ts
     inlet.close_stream()
+    # the next session replaces the finished one's streams
+    second = desk.controller.start_session(SessionForm(participant="P15b")).folder
+    desk.controller.stop_session()
+    assert pylsl.resolve_byprop("source_id", f"woz-app:{folder.name}:markers", 1, 1.0) == []
+    assert pylsl.resolve_byprop("source_id", f"woz-app:{second.name}:markers", 1, 5.0)
 
     log = load_session(folder).log
     logged = [e.to_record() for e in log.events]

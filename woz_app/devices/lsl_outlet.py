@@ -217,13 +217,17 @@ def publish_sessions(
 
     ``participant()`` gives the participant's newest head position (m) or ``None``; it is read
     with every event.  An outlet that cannot start (no liblsl) is reported to the operator as
-    a warning and the session goes on without it.
+    a warning and the session goes on without it.  A finished session's streams stay up until
+    the next session starts (or the desk closes), so a recorder receives the last markers,
+    ``session_end`` among them, before the stream goes away.
     """
     current: list[SessionOutlet] = []
 
     def on_state(state: DeskState) -> None:
         session = controller.session
         if state is DeskState.RUNNING and session is not None:
+            while current:
+                current.pop().close()
             outlet = SessionOutlet(session.now, f"woz-app:{session.folder.name}", session.log)
             try:
                 outlet.start()
@@ -240,8 +244,5 @@ def publish_sessions(
             session.add_listener(push)
             session.add_closing_hook(outlet.finish)
             current.append(outlet)
-        elif state is DeskState.IDLE:
-            while current:
-                current.pop().close()
 
     return on_state
