@@ -16,6 +16,10 @@ from woz_app.session import load_session
 
 pytestmark = [pytest.mark.gui, pytest.mark.gl]
 
+DESK_OPTIONS = {"microphone": "off"}
+"""No microphone: these tests look at the views and clips (closing a JACK input stream right
+after opening it has crashed PortAudio)."""
+
 WAVE_PEAK_S = 1.215
 """Half-way through Ada's wave (2.43 s): the right forearm is ~97° from idle."""
 

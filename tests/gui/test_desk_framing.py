@@ -27,6 +27,10 @@ from woz_app.render.framing import FigureHeights, Framing
 
 pytestmark = pytest.mark.gl
 
+DESK_OPTIONS = {"microphone": "off"}
+"""No microphone: these tests look at the views and clips (closing a JACK input stream right
+after opening it has crashed PortAudio)."""
+
 ROOT = Path(__file__).resolve().parents[2]
 ADA = ROOT / "characters" / "ada"
 WALK = ROOT / "tests" / "data" / "bvh" / "cmu_12_01_walk.bvh"
